@@ -1,0 +1,99 @@
+"""Compose the MuJoCo model of MOCA in its scene with ``MjSpec``.
+
+The scene geometry (floor, base, table) is ``assets/moca_scene.xml``; the arm
+is MuJoCo's own parse of :func:`vicbench.robot.description.moca_arm_urdf`,
+attached at the base's ``arm_mount`` frame. Added here from typed parameters:
+the seven torque motors with the Panda's torque limits, and the one contact
+pair that matters (sponge pad vs table top) with the sponge's compliance.
+Every other geom is visual only.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+
+import mujoco
+
+from vicbench.robot.description import ARM_JOINTS, moca_arm_urdf
+from vicbench.robot.scene_params import SceneParams
+
+SPONGE_GEOM = "sponge_pad"
+TABLE_GEOM = "table_top"
+TCP_SITE = "tool_tcp"
+FLANGE_SITE = "flange"
+SPONGE_PAIR = "sponge_table"
+_ARM_PREFIX = "arm/"
+
+
+def scene_xml_path() -> str:
+    """Path of the scene MJCF shipped with the package."""
+    return str(importlib.resources.files("vicbench.assets") / "moca_scene.xml")
+
+
+def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
+    """Return the (uncompiled) ``MjSpec`` of MOCA in the table scene."""
+    spec = mujoco.MjSpec.from_file(scene_xml_path())
+    spec.option.timestep = params.timestep
+
+    b = params.base
+    chassis = spec.geom("base_chassis")
+    chassis.size = list(b.half_size)
+    chassis.pos = [0.0, 0.0, b.com_height]
+    chassis.mass = b.mass
+    mount = spec.frame("arm_mount")
+    mount.pos = list(b.arm_mount)
+    spec.geom("base_tower").pos = [b.arm_mount[0], b.arm_mount[1], b.arm_mount[2] - 0.02]
+
+    arm = mujoco.MjSpec.from_string(moca_arm_urdf(params.tool))
+    arm.compiler.fusestatic = False
+    spec.attach(arm, prefix=_ARM_PREFIX, frame=mount)
+    # Names are kept as in the URDF (and Pinocchio): strip the attach prefix.
+    for group in (spec.bodies, spec.joints, spec.geoms):
+        for element in group:
+            if element.name.startswith(_ARM_PREFIX):
+                element.name = element.name[len(_ARM_PREFIX) :]
+
+    # Frames the controller and the tests read, as sites.
+    spec.body("tool_tcp").add_site(name=TCP_SITE, size=[0.005, 0, 0], rgba=[1, 0, 0, 1])
+    spec.body("panda_link8").add_site(name=FLANGE_SITE, size=[0.005, 0, 0], rgba=[0, 0, 1, 1])
+
+    for geom in spec.geoms:
+        if geom.name not in (SPONGE_GEOM, TABLE_GEOM):
+            geom.contype = 0
+            geom.conaffinity = 0
+    sponge = spec.geom(SPONGE_GEOM)
+    sponge.rgba = [0.95, 0.85, 0.2, 1.0]
+    for geom in spec.geoms:
+        if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
+            geom.rgba = [0.92, 0.92, 0.94, 1.0]
+    # Only the explicit pair below collides.
+    sponge.contype = 0
+    sponge.conaffinity = 0
+
+    c = params.sponge
+    spec.add_pair(
+        name=SPONGE_PAIR,
+        geomname1=SPONGE_GEOM,
+        geomname2=TABLE_GEOM,
+        condim=3,
+        friction=[c.mu_static, c.mu_static, 0.005, 0.0001, 0.0001],
+        solref=[c.timeconst, c.dampratio],
+        solimp=[c.impedance_min, c.impedance_max, c.softness_depth, 0.5, 2.0],
+    )
+
+    for name, limit in zip(ARM_JOINTS, params.torque_limits, strict=True):
+        spec.add_actuator(
+            name=f"{name}_motor",
+            target=name,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            ctrlrange=[-limit, limit],
+            ctrllimited=True,
+        )
+
+    spec.body("table_top").pos = [0.0, 0.0, params.table_height - 0.02]
+    return spec
+
+
+def build_moca_model(params: SceneParams | None = None) -> mujoco.MjModel:
+    """Compile MOCA in the table scene."""
+    return build_moca_spec(params or SceneParams()).compile()

@@ -1,0 +1,83 @@
+"""Typed parameters of the simulated plant (MuJoCo side)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from vicbench.errors import ConfigError
+from vicbench.robot.description import BaseParams, ToolParams
+from vicbench.validation import check_range
+
+PANDA_TORQUE_LIMITS: tuple[float, ...] = (87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0)
+"""Franka Panda joint torque limits, N m (Franka's published control parameters)."""
+
+PANDA_READY: tuple[float, ...] = (0.0, -0.35, 0.0, -2.35, 0.0, 2.0, 0.785398163397)
+"""Initial arm configuration: tool pointing down, elbow up, above the table."""
+
+
+@dataclass(frozen=True)
+class SpongeContactParams:
+    """Sponge-table contact: compliance and a Stribeck friction law.
+
+    Friction falls from ``mu_static`` at rest to ``mu_kinetic`` when sliding
+    faster than a few ``stribeck_velocity``: mu(v) = mu_k + (mu_s - mu_k)
+    exp(-(v / v_s)^2). The plant updates the contact's friction every physics
+    step from the sponge's tangential slip velocity, so that a stiff impedance
+    pressing hard shows stick-slip along the stroke. Compliance: MuJoCo soft
+    contact with time constant ``timeconst`` s and damping ratio
+    ``dampratio``; ``solimp`` ramps the impedance over ``softness_depth`` m,
+    which makes the contact soft at first touch and stiffer when compressed,
+    as a foam sponge is.
+    """
+
+    mu_static: float = 0.9
+    mu_kinetic: float = 0.55
+    stribeck_velocity: float = 0.004
+    timeconst: float = 0.01
+    dampratio: float = 1.0
+    softness_depth: float = 0.01
+    impedance_min: float = 0.5
+    impedance_max: float = 0.95
+
+    def __post_init__(self) -> None:
+        check_range("SpongeContactParams.mu_kinetic", self.mu_kinetic, 0.0, 3.0)
+        check_range("SpongeContactParams.mu_static", self.mu_static, self.mu_kinetic, 3.0)
+        check_range("SpongeContactParams.stribeck_velocity", self.stribeck_velocity, 1e-5, 1.0)
+        check_range("SpongeContactParams.timeconst", self.timeconst, 1e-4, 1.0)
+        check_range("SpongeContactParams.dampratio", self.dampratio, 0.05, 10.0)
+        check_range("SpongeContactParams.softness_depth", self.softness_depth, 1e-4, 0.1)
+        check_range("SpongeContactParams.impedance_min", self.impedance_min, 1e-4, 0.9999)
+        check_range("SpongeContactParams.impedance_max", self.impedance_max, self.impedance_min, 0.9999)
+
+
+@dataclass(frozen=True)
+class SceneParams:
+    """Everything the MuJoCo plant is built from.
+
+    ``timestep`` is the physics step: 1 ms, one physics step per 1 kHz control
+    tick, with MuJoCo's ``implicitfast`` integrator so that the stiff
+    velocity servos of the base and the table lift are integrated implicitly
+    (stable at this step); the sponge contact's time constant is kept at
+    least twice the step, as MuJoCo's soft-contact model requires.
+    """
+
+    timestep: float = 0.001
+    tool: ToolParams = field(default_factory=ToolParams)
+    base: BaseParams = field(default_factory=BaseParams)
+    sponge: SpongeContactParams = field(default_factory=SpongeContactParams)
+    torque_limits: tuple[float, ...] = PANDA_TORQUE_LIMITS
+    arm_init: tuple[float, ...] = PANDA_READY
+    table_height: float = 0.72
+    stribeck_friction: bool = True
+
+    def __post_init__(self) -> None:
+        check_range("SceneParams.timestep", self.timestep, 1e-4, 0.002)
+        if self.sponge.timeconst < 2.0 * self.timestep:
+            raise ConfigError(
+                f"SceneParams.sponge.timeconst: {self.sponge.timeconst} must be >= 2 * timestep = {2 * self.timestep}"
+            )
+        if len(self.torque_limits) != 7 or any(t <= 0 for t in self.torque_limits):
+            raise ConfigError(f"SceneParams.torque_limits: expected 7 positive values, got {self.torque_limits!r}")
+        if len(self.arm_init) != 7:
+            raise ConfigError(f"SceneParams.arm_init: expected 7 joint angles, got {self.arm_init!r}")
+        check_range("SceneParams.table_height", self.table_height, 0.4, 1.1)
