@@ -1,0 +1,169 @@
+"""MOCA's weighted whole-body Cartesian impedance controller (paper sec. II-A).
+
+One :meth:`WholeBodyImpedanceController.compute` call is one 1 kHz tick:
+
+1. Model terms from Pinocchio at (q, qd): M_a, C qd + g, TCP pose, J (6 x 10).
+2. The controller's whole-body inertia is eq. (1)'s block diagonal
+   ``M = diag(M_v, M_a(q_a))``: virtual mass on the base, the real arm.
+3. Impedance wrench (eq. 5 with DESIGN.md's signs): ``F = -K e - D xd`` with
+   ``e = [x - x_d; log(R R_d^T)]``, K = diag(k_x, k_y, k_z, k_r, k_r, k_r) (k
+   given per tick, k_r constant) and D by double diagonalisation with the
+   Cartesian inertia (:mod:`vicbench.control.damping`).
+4. Secondary task ``tau0 = -D0 qd - K0 (q - q0)``, resolved with F through
+   eq. (4) (corrected null space, :mod:`vicbench.control.whole_body`).
+5. Arm: ``tau_a + C_a qd + g_a``, saturated at the torque limits (reported).
+   Base: ``tau_m`` drives the virtual mass-damper into a velocity command.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from vicbench.control.damping import double_diagonalization_damping
+from vicbench.control.modes import ModeParams, MotionMode
+from vicbench.control.params import ControllerParams
+from vicbench.control.virtual_base import VirtualBase
+from vicbench.control.whole_body import resolve_torque
+from vicbench.robot.model_terms import WholeBodyTerms
+
+
+class ControlOutput(NamedTuple):
+    """What one control tick commands, and the task-space state it saw."""
+
+    arm_torque: np.ndarray
+    """(7,) commanded arm joint torque after saturation, N m."""
+    base_velocity: np.ndarray
+    """(3,) base velocity command (x, y in m/s, yaw in rad/s)."""
+    wrench: np.ndarray
+    """(6,) impedance wrench F = -K e - D xd (force N, torque N m), world frame."""
+    saturated: np.ndarray
+    """(7,) bool, joints whose torque was clipped this tick."""
+    position: np.ndarray
+    """(3,) TCP position x, m."""
+    rotation: np.ndarray
+    """(3, 3) TCP orientation."""
+    twist: np.ndarray
+    """(6,) TCP twist [v; omega], world frame."""
+    base_torque: np.ndarray
+    """(3,) virtual torque on the base DoFs (input of eq. (1))."""
+
+
+def _mode_vectors(mode: ModeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    h = np.concatenate([np.full(3, mode.h_base), np.full(7, mode.h_arm)])
+    return h, np.full(10, mode.k0), np.full(10, mode.d0)
+
+
+class WholeBodyImpedanceController:
+    """Weighted whole-body Cartesian impedance control of the 10-DoF MOCA."""
+
+    def __init__(self, model: pin.Model, params: ControllerParams | None = None) -> None:
+        self.params = params or ControllerParams()
+        p = self.params
+        self.terms = WholeBodyTerms(model)
+        self.base = VirtualBase(np.array(p.base_mass), np.array(p.base_damping), np.array(p.base_velocity_limit))
+        self._base_mass_inv = 1.0 / np.array(p.base_mass)
+        self._tau_limit = np.array(p.torque_limits)
+        self._rot_k = np.full(3, p.rot_stiffness)
+        self._stiffness = np.empty(6)
+        self._mode_table = {MotionMode.MANIPULATION: p.manipulation, MotionMode.LOCOMOTION: p.locomotion}
+        self.mode = MotionMode.MANIPULATION
+        self._h, self._k0, self._d0 = _mode_vectors(p.manipulation)
+        self._blend_from = (self._h, self._k0, self._d0)
+        self._blend_to = self._blend_from
+        self._blend_left = 0
+        self._blend_steps = max(1, round(p.mode_blend_time / p.dt))
+        self.q0 = np.zeros(10)
+        self.saturation_count = 0
+
+    # -- state ---------------------------------------------------------------
+    def reset(self, q: np.ndarray, mode: MotionMode = MotionMode.MANIPULATION) -> None:
+        """Start from configuration ``q`` (10,) at rest in ``mode``; q0 = q."""
+        self.mode = MotionMode(mode)
+        self._h, self._k0, self._d0 = _mode_vectors(self._mode_table[self.mode])
+        self._blend_left = 0
+        self.q0 = np.array(q, dtype=float)
+        self.base.reset()
+        self.saturation_count = 0
+
+    def set_mode(self, mode: MotionMode, q: np.ndarray) -> None:
+        """Switch motion mode at configuration ``q``: q0 <- q, H, K0, D0 blend to the new mode's."""
+        mode = MotionMode(mode)
+        self.q0 = np.array(q, dtype=float)
+        if mode == self.mode:
+            return
+        self.mode = mode
+        self._blend_from = (self._h, self._k0, self._d0)
+        self._blend_to = _mode_vectors(self._mode_table[mode])
+        self._blend_left = self._blend_steps
+
+    def _advance_blend(self) -> None:
+        if self._blend_left <= 0:
+            return
+        self._blend_left -= 1
+        a = 1.0 - self._blend_left / self._blend_steps
+        (h0, k0, d0), (h1, k1, d1) = self._blend_from, self._blend_to
+        self._h = (1 - a) * h0 + a * h1
+        self._k0 = (1 - a) * k0 + a * k1
+        self._d0 = (1 - a) * d0 + a * d1
+
+    @property
+    def weights(self) -> np.ndarray:
+        """Current diagonal of H (10,)."""
+        return self._h.copy()
+
+    # -- one tick ------------------------------------------------------------
+    def compute(
+        self, q: np.ndarray, qd: np.ndarray, x_d: np.ndarray, rot_d: np.ndarray, stiffness: np.ndarray
+    ) -> ControlOutput:
+        """One control tick.
+
+        Args:
+            q, qd: (10,) measured configuration and velocity (base x, y, yaw, arm 1-7).
+            x_d: (3,) desired TCP position (equilibrium of the spring), m.
+            rot_d: (3, 3) desired TCP orientation.
+            stiffness: (3,) translational stiffness k, N/m.
+        """
+        self._advance_blend()
+        t = self.terms
+        t.update(q, qd)
+        jac = t.jacobian
+        twist = jac @ qd
+
+        # Controller inertia diag(M_v, M_a) and S = W^-1 M^-1 for W = H M^-1 H.
+        m_a = t.arm_inertia
+        m_a_inv = np.linalg.inv(m_a)
+        m_inv = np.zeros((10, 10))
+        m_inv[[0, 1, 2], [0, 1, 2]] = self._base_mass_inv
+        m_inv[3:, 3:] = m_a_inv
+        h_inv = 1.0 / self._h
+        s = np.zeros((10, 10))
+        s[[0, 1, 2], [0, 1, 2]] = h_inv[:3] ** 2
+        s[3:, 3:] = (h_inv[3:, None] * m_a * h_inv[None, 3:]) @ m_a_inv
+
+        # Impedance wrench with double-diagonalisation damping.
+        err = np.empty(6)
+        err[:3] = t.position - x_d
+        err[3:] = pin.log3(t.rotation @ rot_d.T)
+        k = self._stiffness
+        k[:3] = stiffness
+        k[3:] = self._rot_k
+        jm = jac @ m_inv
+        lambda_inv = jm @ jac.T
+        damping = double_diagonalization_damping(lambda_inv, k, self.params.damping_ratio)
+        wrench = -k * err - damping @ twist
+
+        tau0 = -self._d0 * qd - self._k0 * (q - self.q0)
+        tau = resolve_torque(jac, m_inv, s, wrench, tau0).tau
+
+        compensation = t.bias[3:] if self.params.compensate_coriolis else t.data.g[3:]
+        arm = tau[3:] + compensation
+        saturated = np.abs(arm) > self._tau_limit
+        if saturated.any():
+            self.saturation_count += 1
+            arm = np.clip(arm, -self._tau_limit, self._tau_limit)
+        base_tau = tau[:3]
+        base_velocity = self.base.step(base_tau, self.params.dt).copy()
+        return ControlOutput(arm, base_velocity, wrench, saturated, t.position, t.rotation, twist, base_tau)

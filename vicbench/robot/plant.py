@@ -1,0 +1,152 @@
+"""The simulated MOCA plant: MuJoCo readouts and actuation, nothing else.
+
+:class:`MocaPlant` owns the ``MjModel``/``MjData`` pair and exposes what a
+real MOCA would: joint positions and velocities, arm torque and base velocity
+commands. It also exposes what only a simulator knows (the true contact force
+on the sponge, the table height) for metrics and tests, and the physical
+disturbance inputs (table lift target, an external force on the end-effector).
+It holds no control logic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from vicbench.robot.description import ARM_JOINTS, BASE_JOINTS
+from vicbench.robot.mujoco_model import SPONGE_GEOM, SPONGE_PAIR, TABLE_GEOM, TCP_SITE, build_moca_model
+from vicbench.robot.scene_params import SceneParams
+
+
+class MocaPlant:
+    """MuJoCo simulation of MOCA at the table, stepped one physics step at a time."""
+
+    def __init__(self, params: SceneParams | None = None) -> None:
+        self.params = params or SceneParams()
+        self.model = build_moca_model(self.params)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        joints = (*BASE_JOINTS, *ARM_JOINTS)
+        self._qadr = np.array([m.jnt_qposadr[m.joint(j).id] for j in joints])
+        self._dadr = np.array([m.jnt_dofadr[m.joint(j).id] for j in joints])
+        if not (np.array_equal(self._qadr, np.arange(10)) and np.array_equal(self._dadr, np.arange(10))):
+            raise RuntimeError("unexpected joint layout: robot DoFs must come first")  # pragma: no cover
+        self._arm_act = np.array([m.actuator(f"{j}_motor").id for j in ARM_JOINTS])
+        self._base_act = np.array([m.actuator(f"{j}_vel").id for j in BASE_JOINTS])
+        self._table_act = m.actuator("table_lift_pos").id
+        self._table_qadr = m.jnt_qposadr[m.joint("table_lift").id]
+        self._table_dadr = m.jnt_dofadr[m.joint("table_lift").id]
+        self._sponge = m.geom(SPONGE_GEOM).id
+        self._table = m.geom(TABLE_GEOM).id
+        self._pair = m.pair(SPONGE_PAIR).id
+        self._tcp_site = m.site(TCP_SITE).id
+        self._tcp_body = m.site_bodyid[self._tcp_site]
+        self._table_surface = m.site("table_surface").id
+        self._contact_buf = np.zeros(6)
+        self._vel_buf = np.zeros(6)
+        self.friction = self.params.sponge.mu_static
+        self.reset()
+
+    # -- episode -------------------------------------------------------------
+    def reset(self, arm_q: np.ndarray | None = None, base_pose: np.ndarray | None = None) -> None:
+        """Put the robot at rest in ``arm_q`` (7,) on ``base_pose`` (x, y, yaw), table at nominal height."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[3:10] = self.params.arm_init if arm_q is None else arm_q
+        if base_pose is not None:
+            d.qpos[0:3] = base_pose
+        d.ctrl[:] = 0.0
+        self.friction = self.params.sponge.mu_static
+        m.pair_friction[self._pair, 0:2] = self.friction
+        mujoco.mj_forward(m, d)
+
+    # -- readouts ------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return float(self.data.time)
+
+    @property
+    def q(self) -> np.ndarray:
+        """(10,) robot configuration [base x, y, yaw, arm 1-7] (a copy)."""
+        return self.data.qpos[:10].copy()
+
+    @property
+    def qd(self) -> np.ndarray:
+        """(10,) robot velocity (a copy)."""
+        return self.data.qvel[:10].copy()
+
+    @property
+    def tcp_position(self) -> np.ndarray:
+        """(3,) TCP position in the world, m."""
+        return self.data.site_xpos[self._tcp_site].copy()
+
+    @property
+    def table_height(self) -> float:
+        """Height of the table's top surface, m."""
+        return float(self.data.site_xpos[self._table_surface][2])
+
+    @property
+    def table_velocity(self) -> float:
+        """Vertical velocity of the table top, m/s."""
+        return float(self.data.qvel[self._table_dadr])
+
+    def contact_force(self) -> np.ndarray:
+        """(3,) total force the table exerts on the sponge, world frame, N (MuJoCo's contact solver).
+
+        Sign: the force acting on the end-effector, so pressing down on the
+        table gives +z (DESIGN.md sec. 3).
+        """
+        m, d = self.model, self.data
+        total = np.zeros(3)
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = c.geom1, c.geom2
+            if {g1, g2} != {self._sponge, self._table}:
+                continue
+            mujoco.mj_contactForce(m, d, i, self._contact_buf)
+            # Contact-frame force acts on geom2 along +normal (normal points geom1 -> geom2).
+            f_world = c.frame.reshape(3, 3).T @ self._contact_buf[:3]
+            total += f_world if g2 == self._sponge else -f_world
+        return total
+
+    def in_contact(self) -> bool:
+        """Whether sponge and table touch."""
+        d = self.data
+        for i in range(d.ncon):
+            if {d.contact[i].geom1, d.contact[i].geom2} == {self._sponge, self._table}:
+                return True
+        return False
+
+    # -- actuation -----------------------------------------------------------
+    def set_arm_torque(self, tau: np.ndarray) -> None:
+        """Command the seven arm torques, N m (MuJoCo clamps to the actuators' ctrlrange too)."""
+        self.data.ctrl[self._arm_act] = tau
+
+    def set_base_velocity(self, v: np.ndarray) -> None:
+        """Command the base velocity (x, y in m/s, yaw in rad/s), world-aligned joint coordinates."""
+        self.data.ctrl[self._base_act] = v
+
+    def set_table_lift(self, offset: float) -> None:
+        """Target lift of the table top above its nominal height, m."""
+        self.data.ctrl[self._table_act] = offset
+
+    def set_tcp_external_force(self, force: np.ndarray) -> None:
+        """External force applied at the TCP body's centre of mass (e.g. a human grasp), world frame, N."""
+        self.data.xfrc_applied[self._tcp_body, :3] = force
+
+    # -- time ----------------------------------------------------------------
+    def step(self) -> None:
+        """One physics step; the sponge friction follows the Stribeck law of the previous slip."""
+        m, d = self.model, self.data
+        if self.params.stribeck_friction:
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._tcp_site, self._vel_buf, 0)
+            slip = math.hypot(self._vel_buf[3], self._vel_buf[4])
+            c = self.params.sponge
+            mu = c.mu_kinetic + (c.mu_static - c.mu_kinetic) * math.exp(-((slip / c.stribeck_velocity) ** 2))
+            self.friction = mu
+            m.pair_friction[self._pair, 0] = mu
+            m.pair_friction[self._pair, 1] = mu
+        mujoco.mj_step(m, d)
