@@ -8,7 +8,7 @@
 -->
 <mujoco model="vicbench_moca_scene">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" integrator="implicitfast" cone="pyramidal" gravity="0 0 -9.81"/>
+  <option timestep="0.001" integrator="implicitfast" cone="elliptic" noslip_iterations="3" gravity="0 0 -9.81"/>
   <visual>
     <global offwidth="960" offheight="720"/>
     <quality shadowsize="2048"/>
@@ -38,14 +38,14 @@
     </body>
 
     <!-- Table: fixed legs, a top on a driven vertical slide (lift disturbances). -->
-    <body name="table_frame" pos="0.92 0 0">
-      <geom type="box" size="0.02 0.02 0.34" pos="-0.28 -0.58 0.34" material="leg" contype="0" conaffinity="0"/>
-      <geom type="box" size="0.02 0.02 0.34" pos="-0.28 0.58 0.34" material="leg" contype="0" conaffinity="0"/>
-      <geom type="box" size="0.02 0.02 0.34" pos="0.28 -0.58 0.34" material="leg" contype="0" conaffinity="0"/>
-      <geom type="box" size="0.02 0.02 0.34" pos="0.28 0.58 0.34" material="leg" contype="0" conaffinity="0"/>
+    <body name="table_frame" pos="0.85 0 0">
+      <geom type="box" size="0.02 0.02 0.34" pos="-0.26 -0.58 0.34" material="leg" contype="0" conaffinity="0"/>
+      <geom type="box" size="0.02 0.02 0.34" pos="-0.26 0.58 0.34" material="leg" contype="0" conaffinity="0"/>
+      <geom type="box" size="0.02 0.02 0.34" pos="0.26 -0.58 0.34" material="leg" contype="0" conaffinity="0"/>
+      <geom type="box" size="0.02 0.02 0.34" pos="0.26 0.58 0.34" material="leg" contype="0" conaffinity="0"/>
       <body name="table_top" pos="0 0 0.70">
         <joint name="table_lift" type="slide" axis="0 0 1" range="-0.05 0.3"/>
-        <geom name="table_top" type="box" size="0.32 0.62 0.02" pos="0 0 0" material="table" mass="15" contype="0" conaffinity="0"/>
+        <geom name="table_top" type="box" size="0.30 0.62 0.02" pos="0 0 0" material="table" mass="15" contype="0" conaffinity="0"/>
         <site name="table_surface" pos="0 0 0.02" size="0.01"/>
       </body>
     </body>

@@ -21,12 +21,12 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from vicbench.control.damping import double_diagonalization_damping
 from vicbench.control.modes import ModeParams, MotionMode
 from vicbench.control.params import ControllerParams
 from vicbench.control.virtual_base import VirtualBase
-from vicbench.control.whole_body import resolve_torque
 from vicbench.robot.model_terms import WholeBodyTerms
 
 
@@ -51,6 +51,12 @@ class ControlOutput(NamedTuple):
     """(3,) virtual torque on the base DoFs (input of eq. (1))."""
 
 
+def _solve_spd(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, int]:
+    """Solve ``a x = b`` for symmetric positive definite ``a`` (reads its upper triangle)."""
+    _, x, info = lapack.dposv(a, b)
+    return x, info
+
+
 def _mode_vectors(mode: ModeParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     h = np.concatenate([np.full(3, mode.h_base), np.full(7, mode.h_arm)])
     return h, np.full(10, mode.k0), np.full(10, mode.d0)
@@ -64,7 +70,7 @@ class WholeBodyImpedanceController:
         p = self.params
         self.terms = WholeBodyTerms(model)
         self.base = VirtualBase(np.array(p.base_mass), np.array(p.base_damping), np.array(p.base_velocity_limit))
-        self._base_mass_inv = 1.0 / np.array(p.base_mass)
+        self._base_mass_inv = 1.0 / np.array(p.base_mass)  # M_v^-1 (diagonal)
         self._tau_limit = np.array(p.torque_limits)
         self._rot_k = np.full(3, p.rot_stiffness)
         self._stiffness = np.empty(6)
@@ -131,17 +137,22 @@ class WholeBodyImpedanceController:
         t.update(q, qd)
         jac = t.jacobian
         twist = jac @ qd
+        j_b = jac[:, :3]
+        j_a = jac[:, 3:]
 
-        # Controller inertia diag(M_v, M_a) and S = W^-1 M^-1 for W = H M^-1 H.
-        m_a = t.arm_inertia
-        m_a_inv = np.linalg.inv(m_a)
-        m_inv = np.zeros((10, 10))
-        m_inv[[0, 1, 2], [0, 1, 2]] = self._base_mass_inv
-        m_inv[3:, 3:] = m_a_inv
-        h_inv = 1.0 / self._h
-        s = np.zeros((10, 10))
-        s[[0, 1, 2], [0, 1, 2]] = h_inv[:3] ** 2
-        s[3:, 3:] = (h_inv[3:, None] * m_a * h_inv[None, 3:]) @ m_a_inv
+        # Controller inertia M = diag(M_v, M_a) (eq. 1). Its task-space pieces:
+        # G_b = J_b M_v^-1 J_b^T, G_a = J_a M_a^-1 J_a^T, Lambda^-1 = G_b + G_a.
+        x_a, info = _solve_spd(t.arm_inertia, j_a.T)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"arm inertia is not positive definite (LAPACK info={info})")
+        jb_minv = j_b * self._base_mass_inv
+        g_b = jb_minv @ j_b.T
+        g_a = j_a @ x_a
+        lambda_inv = g_b + g_a
+        # H is uniform on each block (ModeParams), so S = W^-1 M^-1 = H^-1 M H^-1 M^-1
+        # = diag(1/h^2) and Lambda_W^-1 = J M^-1 S J^T = G_b / h_b^2 + G_a / h_a^2.
+        sigma = 1.0 / (self._h * self._h)
+        lambda_w_inv = sigma[0] * g_b + sigma[3] * g_a
 
         # Impedance wrench with double-diagonalisation damping.
         err = np.empty(6)
@@ -150,13 +161,16 @@ class WholeBodyImpedanceController:
         k = self._stiffness
         k[:3] = stiffness
         k[3:] = self._rot_k
-        jm = jac @ m_inv
-        lambda_inv = jm @ jac.T
         damping = double_diagonalization_damping(lambda_inv, k, self.params.damping_ratio)
         wrench = -k * err - damping @ twist
 
+        # Eq. (4), corrected: tau = tau0 + S J^T Lambda_W (Lambda^-1 F - J M^-1 tau0).
         tau0 = -self._d0 * qd - self._k0 * (q - self.q0)
-        tau = resolve_torque(jac, m_inv, s, wrench, tau0).tau
+        rhs = lambda_inv @ wrench - (jb_minv @ tau0[:3] + x_a.T @ tau0[3:])
+        z, info = _solve_spd(lambda_w_inv, rhs)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"weighted Cartesian inertia is singular (LAPACK info={info})")
+        tau = tau0 + sigma * (jac.T @ z)
 
         compensation = t.bias[3:] if self.params.compensate_coriolis else t.data.g[3:]
         arm = tau[3:] + compensation

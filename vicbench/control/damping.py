@@ -15,6 +15,7 @@ this is the familiar ``2 zeta sqrt(k m)``.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 
 def double_diagonalization_damping(lambda_inv: np.ndarray, stiffness: np.ndarray, zeta: float) -> np.ndarray:
@@ -29,8 +30,9 @@ def double_diagonalization_damping(lambda_inv: np.ndarray, stiffness: np.ndarray
         (m, m) symmetric positive definite damping matrix.
     """
     s = np.sqrt(stiffness)
-    c = lambda_inv * np.outer(s, s)
-    w, u = np.linalg.eigh(c)
+    ss = s[:, None] * s[None, :]
+    w, u, info = lapack.dsyev(lambda_inv * ss)
+    if info != 0 or w[0] <= 0.0:
+        raise np.linalg.LinAlgError(f"double diagonalisation: C is not positive definite (info={info}, w={w})")
     # C^(-1/2) = U diag(w^-1/2) U^T, scaled on both sides by K^(1/2).
-    us = u * (1.0 / np.sqrt(w))
-    return (2.0 * zeta) * np.outer(s, s) * (us @ u.T)
+    return ((2.0 * zeta) * ss) * ((u * (1.0 / np.sqrt(w))) @ u.T)

@@ -31,6 +31,7 @@ BASE_JOINTS: tuple[str, ...] = ("base_x", "base_y", "base_yaw")
 FLANGE_LINK = "panda_link8"
 TOOL_LINK = "sponge_tool"
 TCP_LINK = "tool_tcp"
+SKIN_LINK = "sponge_skin"
 
 _PANDA_URDF_IN_DIST = "cmeel.prefix/share/example-robot-data/robots/panda_description/urdf/panda.urdf"
 _REMOVED_LINKS = ("panda_hand", "panda_hand_tcp", "panda_leftfinger", "panda_rightfinger")
@@ -43,19 +44,24 @@ class ToolParams:
     The holder is a rigid body of ``holder_mass`` kg whose centre of mass lies
     ``holder_com`` m along the flange z axis; the sponge pad is a box of
     ``pad_size`` (x, y, z) m whose contact face lies ``length`` m from the
-    flange. Compliance and friction of the sponge are contact properties (see
-    :class:`vicbench.robot.mujoco_model.SceneParams`).
+    flange. The pad is its own link (``sponge_skin``, ``skin_mass`` kg): in
+    MuJoCo it shears against the holder on two compliant slide joints (see
+    :class:`vicbench.robot.scene_params.SpongeContactParams`); in the
+    controller's model it is rigid (a sponge's shear is not modelled by the
+    robot's controller). Normal compliance and friction are contact properties.
     """
 
     holder_mass: float = 0.45
     holder_com: float = 0.05
     length: float = 0.12
     pad_size: tuple[float, float, float] = (0.10, 0.07, 0.03)
+    skin_mass: float = 0.03
 
     def __post_init__(self) -> None:
         check_range("ToolParams.holder_mass", self.holder_mass, 1e-3, 10.0)
         check_range("ToolParams.length", self.length, 0.02, 0.5)
         check_range("ToolParams.holder_com", self.holder_com, 0.0, self.length)
+        check_range("ToolParams.skin_mass", self.skin_mass, 1e-4, 1.0)
         if len(self.pad_size) != 3:
             raise VicbenchError(f"ToolParams.pad_size: expected 3 values (x, y, z), got {self.pad_size!r}")
         for i, s in enumerate(self.pad_size):
@@ -175,14 +181,34 @@ def moca_arm_urdf(tool: ToolParams = ToolParams()) -> str:  # noqa: B008 - froze
     ET.SubElement(
         inertial, "inertia", ixx=repr(ixx), ixy="0", ixz="0", iyy=repr(iyy), iyz="0", izz=repr(izz)
     )
-    collision = ET.SubElement(tool_link, "collision", name="sponge_pad")
-    ET.SubElement(collision, "origin", xyz=_fmt(0, 0, tool.length - sz / 2.0), rpy="0 0 0")
-    geometry = ET.SubElement(collision, "geometry")
-    ET.SubElement(geometry, "box", size=_fmt(sx, sy, sz))
     joint = ET.SubElement(root, "joint", name="tool_mount", type="fixed")
     ET.SubElement(joint, "origin", xyz="0 0 0", rpy="0 0 0")
     ET.SubElement(joint, "parent", link=FLANGE_LINK)
     ET.SubElement(joint, "child", link=TOOL_LINK)
+
+    skin = ET.SubElement(root, "link", name=SKIN_LINK)
+    ms = tool.skin_mass
+    skin_inertial = ET.SubElement(skin, "inertial")
+    ET.SubElement(skin_inertial, "origin", xyz="0 0 0", rpy="0 0 0")
+    ET.SubElement(skin_inertial, "mass", value=repr(float(ms)))
+    ET.SubElement(
+        skin_inertial,
+        "inertia",
+        ixx=repr(ms * (sy**2 + sz**2) / 12.0),
+        ixy="0",
+        ixz="0",
+        iyy=repr(ms * (sx**2 + sz**2) / 12.0),
+        iyz="0",
+        izz=repr(ms * (sx**2 + sy**2) / 12.0),
+    )
+    collision = ET.SubElement(skin, "collision", name="sponge_pad")
+    ET.SubElement(collision, "origin", xyz="0 0 0", rpy="0 0 0")
+    geometry = ET.SubElement(collision, "geometry")
+    ET.SubElement(geometry, "box", size=_fmt(sx, sy, sz))
+    skin_joint = ET.SubElement(root, "joint", name="sponge_skin_mount", type="fixed")
+    ET.SubElement(skin_joint, "origin", xyz=_fmt(0, 0, tool.length - sz / 2.0), rpy="0 0 0")
+    ET.SubElement(skin_joint, "parent", link=TOOL_LINK)
+    ET.SubElement(skin_joint, "child", link=SKIN_LINK)
 
     tcp = ET.SubElement(root, "link", name=TCP_LINK)
     tcp_inertial = ET.SubElement(tcp, "inertial")

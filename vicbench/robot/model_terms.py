@@ -29,12 +29,17 @@ class WholeBodyTerms:
         self.position = np.zeros(3)
         self.rotation = np.eye(3)
 
+    def symmetric_arm_inertia(self) -> np.ndarray:
+        """M_a as a full symmetric matrix (from its upper triangle)."""
+        m = self.arm_inertia
+        return np.triu(m) + np.triu(m, 1).T
+
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """Evaluate every quantity at (q, v)."""
         model, data = self.model, self.data
-        pin.computeAllTerms(model, data, q, v)  # crba (upper triangle), nle, joint Jacobians, kinematics
-        m_upper = data.M[3:, 3:]
-        self.arm_inertia = np.triu(m_upper) + np.triu(m_upper, 1).T
+        pin.computeAllTerms(model, data, q, v)  # crba, nle, joint Jacobians, kinematics
+        # Upper triangle is what crba guarantees; consumers read only that (LAPACK 'U').
+        self.arm_inertia = data.M[3:, 3:].copy()
         self.bias = data.nle.copy()
         placement = pin.updateFramePlacement(model, data, self.frame_id)
         self.position = placement.translation.copy()

@@ -53,6 +53,27 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
             if element.name.startswith(_ARM_PREFIX):
                 element.name = element.name[len(_ARM_PREFIX) :]
 
+    # The sponge's contact layer: compression and shear springs (MuJoCo only).
+    c = params.sponge
+    skin = spec.body("sponge_skin")
+    skin.add_joint(
+        name="sponge_compress",
+        type=mujoco.mjtJoint.mjJNT_SLIDE,
+        axis=[0, 0, 1],
+        stiffness=c.compress_stiffness,
+        damping=c.compress_damping,
+        range=[-c.compress_range, 0.2 * c.compress_range],
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+    )
+    for axis, name in (([1, 0, 0], "sponge_shear_x"), ([0, 1, 0], "sponge_shear_y")):
+        skin.add_joint(
+            name=name,
+            type=mujoco.mjtJoint.mjJNT_SLIDE,
+            axis=axis,
+            stiffness=c.shear_stiffness,
+            damping=c.shear_damping,
+        )
+
     # Frames the controller and the tests read, as sites.
     spec.body("tool_tcp").add_site(name=TCP_SITE, size=[0.005, 0, 0], rgba=[1, 0, 0, 1])
     spec.body("panda_link8").add_site(name=FLANGE_SITE, size=[0.005, 0, 0], rgba=[0, 0, 1, 1])
@@ -70,7 +91,6 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
     sponge.contype = 0
     sponge.conaffinity = 0
 
-    c = params.sponge
     spec.add_pair(
         name=SPONGE_PAIR,
         geomname1=SPONGE_GEOM,
@@ -78,6 +98,7 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
         condim=3,
         friction=[c.mu_static, c.mu_static, 0.005, 0.0001, 0.0001],
         solref=[c.timeconst, c.dampratio],
+        solreffriction=[c.friction_timeconst, 1.0],
         solimp=[c.impedance_min, c.impedance_max, c.softness_depth, 0.5, 2.0],
     )
 

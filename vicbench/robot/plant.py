@@ -15,7 +15,7 @@ import math
 import mujoco
 import numpy as np
 
-from vicbench.robot.description import ARM_JOINTS, BASE_JOINTS
+from vicbench.robot.description import ARM_JOINTS, BASE_JOINTS, SKIN_LINK
 from vicbench.robot.mujoco_model import SPONGE_GEOM, SPONGE_PAIR, TABLE_GEOM, TCP_SITE, build_moca_model
 from vicbench.robot.scene_params import SceneParams
 
@@ -43,6 +43,7 @@ class MocaPlant:
         self._pair = m.pair(SPONGE_PAIR).id
         self._tcp_site = m.site(TCP_SITE).id
         self._tcp_body = m.site_bodyid[self._tcp_site]
+        self._skin_body = m.body(SKIN_LINK).id
         self._table_surface = m.site("table_surface").id
         self._contact_buf = np.zeros(6)
         self._vel_buf = np.zeros(6)
@@ -142,7 +143,7 @@ class MocaPlant:
         """One physics step; the sponge friction follows the Stribeck law of the previous slip."""
         m, d = self.model, self.data
         if self.params.stribeck_friction:
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, self._tcp_site, self._vel_buf, 0)
+            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, self._skin_body, self._vel_buf, 0)
             slip = math.hypot(self._vel_buf[3], self._vel_buf[4])
             c = self.params.sponge
             mu = c.mu_kinetic + (c.mu_static - c.mu_kinetic) * math.exp(-((slip / c.stribeck_velocity) ** 2))

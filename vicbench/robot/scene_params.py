@@ -17,37 +17,54 @@ PANDA_READY: tuple[float, ...] = (0.0, -0.35, 0.0, -2.35, 0.0, 2.0, 0.7853981633
 
 @dataclass(frozen=True)
 class SpongeContactParams:
-    """Sponge-table contact: compliance and a Stribeck friction law.
+    """The sponge: a compliant contact layer with Stribeck friction on the table.
+
+    The pad's contact layer (``sponge_skin``, see :class:`ToolParams`) moves
+    against the rigid holder on three spring-damper slide joints: compression
+    along the tool axis (``compress_stiffness`` N/m, ``compress_damping``
+    N s/m, at most ``compress_range`` m) and shear along tool x and y
+    (``shear_stiffness``, ``shear_damping``). The contact between layer and
+    table is nearly rigid (MuJoCo soft contact of time constant ``timeconst``
+    s, impedance ``impedance_min``..``impedance_max``), so the sponge's
+    compliance is the physical springs, and friction can truly stick.
 
     Friction falls from ``mu_static`` at rest to ``mu_kinetic`` when sliding
     faster than a few ``stribeck_velocity``: mu(v) = mu_k + (mu_s - mu_k)
-    exp(-(v / v_s)^2). The plant updates the contact's friction every physics
-    step from the sponge's tangential slip velocity, so that a stiff impedance
-    pressing hard shows stick-slip along the stroke. Compliance: MuJoCo soft
-    contact with time constant ``timeconst`` s and damping ratio
-    ``dampratio``; ``solimp`` ramps the impedance over ``softness_depth`` m,
-    which makes the contact soft at first touch and stiffer when compressed,
-    as a foam sponge is.
+    exp(-(v / v_s)^2), updated every physics step from the layer's slip
+    velocity. Pressing hard while sliding, the layer sticks while the shear
+    spring loads, then slips: stick-slip.
     """
 
     mu_static: float = 0.9
     mu_kinetic: float = 0.55
     stribeck_velocity: float = 0.004
-    timeconst: float = 0.01
+    compress_stiffness: float = 4000.0
+    compress_damping: float = 8.0
+    compress_range: float = 0.025
+    shear_stiffness: float = 6000.0
+    shear_damping: float = 1.5
+    timeconst: float = 0.004
     dampratio: float = 1.0
-    softness_depth: float = 0.01
-    impedance_min: float = 0.5
-    impedance_max: float = 0.95
+    impedance_min: float = 0.9
+    impedance_max: float = 0.99
+    softness_depth: float = 0.001
+    friction_timeconst: float = 0.002
 
     def __post_init__(self) -> None:
         check_range("SpongeContactParams.mu_kinetic", self.mu_kinetic, 0.0, 3.0)
         check_range("SpongeContactParams.mu_static", self.mu_static, self.mu_kinetic, 3.0)
         check_range("SpongeContactParams.stribeck_velocity", self.stribeck_velocity, 1e-5, 1.0)
+        check_range("SpongeContactParams.compress_stiffness", self.compress_stiffness, 1.0, 1e7)
+        check_range("SpongeContactParams.compress_damping", self.compress_damping, 0.0, 1e5)
+        check_range("SpongeContactParams.compress_range", self.compress_range, 1e-4, 0.2)
+        check_range("SpongeContactParams.shear_stiffness", self.shear_stiffness, 1.0, 1e7)
+        check_range("SpongeContactParams.shear_damping", self.shear_damping, 0.0, 1e5)
         check_range("SpongeContactParams.timeconst", self.timeconst, 1e-4, 1.0)
         check_range("SpongeContactParams.dampratio", self.dampratio, 0.05, 10.0)
-        check_range("SpongeContactParams.softness_depth", self.softness_depth, 1e-4, 0.1)
+        check_range("SpongeContactParams.softness_depth", self.softness_depth, 1e-5, 0.1)
         check_range("SpongeContactParams.impedance_min", self.impedance_min, 1e-4, 0.9999)
         check_range("SpongeContactParams.impedance_max", self.impedance_max, self.impedance_min, 0.9999)
+        check_range("SpongeContactParams.friction_timeconst", self.friction_timeconst, 1e-4, 1.0)
 
 
 @dataclass(frozen=True)
@@ -72,10 +89,10 @@ class SceneParams:
 
     def __post_init__(self) -> None:
         check_range("SceneParams.timestep", self.timestep, 1e-4, 0.002)
-        if self.sponge.timeconst < 2.0 * self.timestep:
-            raise ConfigError(
-                f"SceneParams.sponge.timeconst: {self.sponge.timeconst} must be >= 2 * timestep = {2 * self.timestep}"
-            )
+        for name in ("timeconst", "friction_timeconst"):
+            value = getattr(self.sponge, name)
+            if value < 2.0 * self.timestep:
+                raise ConfigError(f"SceneParams.sponge.{name}: {value} must be >= 2 * timestep = {2 * self.timestep}")
         if len(self.torque_limits) != 7 or any(t <= 0 for t in self.torque_limits):
             raise ConfigError(f"SceneParams.torque_limits: expected 7 positive values, got {self.torque_limits!r}")
         if len(self.arm_init) != 7:

@@ -1,0 +1,25 @@
+"""Shared fixtures and the one closeness helper of the test suite."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+
+def assert_close(actual, expected, *, rtol: float, atol: float = 0.0, what: str = "") -> None:
+    """Assert ``|actual - expected| <= atol + rtol * max|expected|`` elementwise, with a readable message.
+
+    The tolerance is relative to the largest magnitude of ``expected`` (so that
+    near-zero entries of a matrix are judged on the matrix's scale).
+    """
+    a = np.asarray(actual, dtype=float)
+    e = np.asarray(expected, dtype=float)
+    scale = float(np.max(np.abs(e))) if e.size else 0.0
+    err = float(np.max(np.abs(a - e))) if e.size else 0.0
+    bound = atol + rtol * scale
+    assert err <= bound, f"{what}: max abs error {err:.3e} > {bound:.3e} (rtol={rtol}, atol={atol}, scale={scale:.3e})"
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(12345)
