@@ -49,6 +49,8 @@ class ControlOutput(NamedTuple):
     """(6,) TCP twist [v; omega], world frame."""
     base_torque: np.ndarray
     """(3,) virtual torque on the base DoFs (input of eq. (1))."""
+    requested_torque: np.ndarray
+    """(7,) arm torque before saturation, N m."""
 
 
 def _solve_spd(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, int]:
@@ -173,11 +175,14 @@ class WholeBodyImpedanceController:
         tau = tau0 + sigma * (jac.T @ z)
 
         compensation = t.bias[3:] if self.params.compensate_coriolis else t.data.g[3:]
-        arm = tau[3:] + compensation
-        saturated = np.abs(arm) > self._tau_limit
+        requested = tau[3:] + compensation
+        saturated = np.abs(requested) > self._tau_limit
+        arm = requested
         if saturated.any():
             self.saturation_count += 1
-            arm = np.clip(arm, -self._tau_limit, self._tau_limit)
+            arm = np.clip(requested, -self._tau_limit, self._tau_limit)
         base_tau = tau[:3]
         base_velocity = self.base.step(base_tau, self.params.dt).copy()
-        return ControlOutput(arm, base_velocity, wrench, saturated, t.position, t.rotation, twist, base_tau)
+        return ControlOutput(
+            arm, base_velocity, wrench, saturated, t.position, t.rotation, twist, base_tau, requested
+        )

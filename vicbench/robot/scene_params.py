@@ -23,10 +23,13 @@ class SpongeContactParams:
     against the rigid holder on three spring-damper slide joints: compression
     along the tool axis (``compress_stiffness`` N/m, ``compress_damping``
     N s/m, at most ``compress_range`` m) and shear along tool x and y
-    (``shear_stiffness``, ``shear_damping``). The contact between layer and
-    table is nearly rigid (MuJoCo soft contact of time constant ``timeconst``
-    s, impedance ``impedance_min``..``impedance_max``), so the sponge's
-    compliance is the physical springs, and friction can truly stick.
+    (``shear_stiffness``, ``shear_damping``). The layer-table contact is
+    MuJoCo's soft contact (time constant ``timeconst`` s, impedance ramping
+    from ``impedance_min`` to ``impedance_max`` over ``softness_depth`` m of
+    compression: soft at first touch, stiffer when squeezed, as foam is);
+    MuJoCo's no-slip pass (``noslip_iterations`` in the scene) removes the
+    creep a soft friction constraint would otherwise allow, so the layer truly
+    sticks.
 
     Friction falls from ``mu_static`` at rest to ``mu_kinetic`` when sliding
     faster than a few ``stribeck_velocity``: mu(v) = mu_k + (mu_s - mu_k)
@@ -39,15 +42,15 @@ class SpongeContactParams:
     mu_kinetic: float = 0.55
     stribeck_velocity: float = 0.004
     compress_stiffness: float = 4000.0
-    compress_damping: float = 8.0
+    compress_damping: float = 20.0
     compress_range: float = 0.025
     shear_stiffness: float = 6000.0
     shear_damping: float = 1.5
-    timeconst: float = 0.004
+    timeconst: float = 0.02
     dampratio: float = 1.0
-    impedance_min: float = 0.9
-    impedance_max: float = 0.99
-    softness_depth: float = 0.001
+    impedance_min: float = 0.1
+    impedance_max: float = 0.9
+    softness_depth: float = 0.02
     friction_timeconst: float = 0.002
 
     def __post_init__(self) -> None:

@@ -1,0 +1,137 @@
+"""Atomic, deterministic file writing and safe ``.npz`` reading.
+
+Every file vicbench.learning writes goes through :func:`atomic_write_files`:
+each target is first written to a temporary file in the *same directory*,
+flushed and ``fsync``-ed, and only once every target has been staged are they
+moved into place with :func:`os.replace` (atomic on POSIX and Windows). If
+anything fails before that point, the temporaries are removed and the targets
+are untouched, so a reader never sees a half-written file.
+
+``.npz`` archives are written by :func:`npz_writer` with fixed zip timestamps
+and a fixed member order, so the same arrays always give the same bytes (the
+archive is an ordinary ``.npz``: :func:`numpy.load` reads it). Reading
+(:func:`read_npz`) never unpickles.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
+
+from vicbench.errors import DataFormatError
+
+#: A function that writes the whole content of one file to a binary stream.
+Writer = Callable[[BinaryIO], None]
+
+_ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)
+
+
+def npz_writer(arrays: Mapping[str, np.ndarray], *, compress: bool = False) -> Writer:
+    """Return a :data:`Writer` that stores ``arrays`` as a deterministic ``.npz``.
+
+    Members are written in the mapping's order, named ``<key>.npy``, with a
+    fixed timestamp; object arrays are refused (``allow_pickle=False``).
+    """
+    compression = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+
+    def write(stream: BinaryIO) -> None:
+        with zipfile.ZipFile(stream, mode="w", compression=compression, allowZip64=True) as archive:
+            for name, value in arrays.items():
+                info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_EPOCH)
+                info.compress_type = compression
+                info.external_attr = 0o644 << 16
+                with archive.open(info, mode="w", force_zip64=True) as member:
+                    np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+
+    return write
+
+
+def json_writer(document: Any) -> Writer:
+    """Return a :data:`Writer` that stores ``document`` as indented UTF-8 JSON."""
+    text = json.dumps(document, indent=2, sort_keys=True, allow_nan=False) + "\n"
+
+    def write(stream: BinaryIO) -> None:
+        stream.write(text.encode("utf-8"))
+
+    return write
+
+
+def atomic_write_files(targets: Sequence[tuple[Path, Writer]]) -> None:
+    """Write several files so that none of them is ever seen half-written.
+
+    Each ``(path, writer)`` is staged to a temporary file beside ``path``
+    (``fsync``-ed), then all are renamed into place in the given order and the
+    directories are ``fsync``-ed. On any error during staging, every
+    temporary is deleted, no target is modified, and the error propagates.
+    """
+    staged: list[tuple[str, Path]] = []
+    try:
+        for path, write in targets:
+            path = Path(path)
+            fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+            staged.append((tmp_name, path))
+            with os.fdopen(fd, "wb") as stream:
+                write(stream)
+                stream.flush()
+                os.fsync(stream.fileno())
+            os.chmod(tmp_name, 0o644)
+        for tmp_name, path in staged:
+            os.replace(tmp_name, path)
+    except BaseException:
+        for tmp_name, _ in staged:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp_name)
+        raise
+    for directory in {path.parent for _, path in staged}:
+        _fsync_directory(directory)
+
+
+def _fsync_directory(directory: Path) -> None:
+    """Flush a directory entry to disk (best effort; not possible on every OS)."""
+    with contextlib.suppress(OSError):
+        fd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def read_npz(path: Path) -> dict[str, np.ndarray]:
+    """Load every array of the ``.npz`` file ``path`` without unpickling.
+
+    Raises :class:`DataFormatError` naming the file when it is missing, is not
+    a zip archive of ``.npy`` members, or holds object (pickled) arrays.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise DataFormatError(f"{path}: file not found")
+    try:
+        loaded = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise DataFormatError(f"{path}: not a readable .npz archive ({exc})") from exc
+    if not isinstance(loaded, np.lib.npyio.NpzFile):
+        raise DataFormatError(f"{path}: expected a .npz archive of named arrays, got a single .npy array")
+    try:
+        with loaded:
+            return {name: loaded[name] for name in loaded.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise DataFormatError(f"{path}: corrupt .npz member ({exc})") from exc
+
+
+def read_json(path: Path) -> Any:
+    """Parse the UTF-8 JSON file ``path``; :class:`DataFormatError` if unreadable."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataFormatError(f"{path}: file not found")
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DataFormatError(f"{path}: not valid UTF-8 JSON ({exc})") from exc

@@ -1,0 +1,305 @@
+"""Exact structured solver of the N = 1 stiffness QP (eq. 17), in plain Python floats.
+
+Algorithm (see :mod:`vicbench.optimize.problem` for the notation)
+-----------------------------------------------------------------
+Each axis is a 1-D strictly convex quadratic ``0.5 P_j k_j^2 + q_j k_j`` on the
+box ``[lo_j, hi_j]`` (stiffness and force bounds; the force is affine in
+``k_j``). The only coupling is the tank row
+``g(k) = T_base - eps + sum_j a_j (k_j - k_min_j) >= 0`` with ``a_j = dt e_j xd_j``.
+
+With multiplier ``lam >= 0`` on the tank row, stationarity of the Lagrangian
+gives each axis in closed form::
+
+    k_j(lam) = clamp(u_j + lam * s_j, lo_j, hi_j),   u_j = -q_j / P_j,  s_j = a_j / P_j
+
+so ``g(k(lam))`` is continuous, piecewise linear and nondecreasing in ``lam``
+(slope ``sum_{free j} a_j^2 / P_j >= 0``), with at most 6 breakpoints
+``(lo_j - u_j)/s_j``, ``(hi_j - u_j)/s_j``. Hence:
+
+1. ``lam = 0``: if ``g(k(0)) >= 0`` the tank row is inactive and ``k(0)`` is optimal.
+2. Otherwise ``lam > 0`` with ``g(k(lam)) = 0`` (complementary slackness). The
+   largest value of ``g`` over the boxes is ``g(k(inf))``; if it is negative the
+   row is infeasible (defined answer: ``k = k_min``). Else the root lies on one
+   linear segment between consecutive breakpoints: walk the sorted breakpoints
+   until ``g >= 0`` and interpolate linearly, which is exact on that segment
+   (no bisection tolerance).
+
+The KKT conditions of this convex QP then hold with the box multipliers read off
+the clamps, so ``k(lam)`` is the unique global optimum. Everything runs on
+Python floats (no NumPy array is created per call): about 2-4 microseconds per
+solve on a 3 GHz core, see ``experiments/bench_qp.py``.
+
+Numerical guarantees: for any finite input, ``k`` lies within
+``[k_min, k_max]`` (a NaN from float overflow clamps to the lower bound); the
+tank row holds up to floating-point rounding (``T_new >= eps - ~1e-15 T``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from vicbench.errors import NotImplementedModeError
+from vicbench.optimize.inputs import validate_step_inputs, validate_window_inputs
+from vicbench.optimize.params import StiffnessQPParams
+from vicbench.optimize.result import ActiveBound, HorizonResult, SolveStatus, StiffnessQPResult
+
+__all__ = ["ExactSolver"]
+
+_ndarray = np.ndarray
+_sqrt = math.sqrt
+_INF = math.inf
+_NONE = ActiveBound.NONE
+_KMIN = ActiveBound.K_MIN
+_KMAX = ActiveBound.K_MAX
+_FMIN = ActiveBound.F_MIN
+_FMAX = ActiveBound.F_MAX
+_OPTIMAL = SolveStatus.OPTIMAL
+_DEPLETED = SolveStatus.TANK_DEPLETED
+_RELAXED = SolveStatus.INFEASIBLE_RELAXED
+_KMIN3 = (_KMIN, _KMIN, _KMIN)
+_Result = StiffnessQPResult
+
+
+def _box(e: float, c: float, kmin: float, kmax: float, fmax: float) -> tuple[float, float, Any, Any, bool]:
+    """Per-axis box (stiffness and force bounds), relaxed when empty; same rules as ``problem.axis_box``."""
+    if e > 0.0:
+        f_lo = (-fmax - c) / e
+        f_hi = (fmax - c) / e
+        lo_force = _FMIN
+        hi_force = _FMAX
+    elif e < 0.0:
+        f_lo = (fmax - c) / e
+        f_hi = (-fmax - c) / e
+        lo_force = _FMAX
+        hi_force = _FMIN
+    else:
+        return kmin, kmax, _KMIN, _KMAX, not abs(c) <= fmax
+    if f_lo > kmin:
+        lo = f_lo
+        lo_tag = lo_force
+    else:
+        lo = kmin
+        lo_tag = _KMIN
+    if f_hi < kmax:
+        hi = f_hi
+        hi_tag = hi_force
+    else:
+        hi = kmax
+        hi_tag = _KMAX
+    if lo <= hi:
+        return lo, hi, lo_tag, hi_tag, False
+    if f_lo > kmax:
+        return kmax, kmax, _KMAX, _KMAX, True
+    return kmin, kmin, _KMIN, _KMIN, True
+
+
+class ExactSolver:
+    """Exact solver of eq. (17) with N = 1 (registry name ``"exact"``).
+
+    Args:
+        params: QP parameters; ``None`` uses the paper defaults.
+
+    Example::
+
+        solver = ExactSolver(StiffnessQPParams())
+        res = solver.solve(e=(0, 0, 0.01), xd=(0, 0, 0), F_d=(0, 0, 10),
+                           k_prev=(200, 200, 200), T_prev=0.5, dt=1e-3)
+        res.k, res.status, res.energy
+    """
+
+    name: str = "exact"
+
+    __slots__ = ("_axes", "_eps", "_kmin", "_tmax", "_z2", "params")
+
+    def __init__(self, params: StiffnessQPParams | None = None) -> None:
+        p = StiffnessQPParams() if params is None else params
+        self.params: StiffnessQPParams = p
+        self._axes = tuple(zip(p.k_min, p.k_max, p.F_max, p.Q, p.R, strict=True))
+        self._kmin = p.k_min
+        self._eps = p.eps
+        self._tmax = _INF if p.T_max is None else p.T_max
+        self._z2 = 2.0 * p.damping_ratio
+
+    def __repr__(self) -> str:
+        return f"ExactSolver(params={self.params!r})"
+
+    def solve(self, e: Any, xd: Any, F_d: Any, k_prev: Any, T_prev: float, dt: float) -> StiffnessQPResult:
+        """Solve one step of eq. (17).
+
+        Args:
+            e: pose error ``x - x_d`` [m], 3 values (tuple, list or ndarray).
+            xd: end-effector velocity [m/s], 3 values.
+            F_d: desired interaction force [N], 3 values.
+            k_prev: previous stiffness [N/m], 3 values >= 0 (damping, eq. 16).
+            T_prev: tank energy before the step [J], >= 0.
+            dt: control period [s], > 0.
+
+        Returns:
+            :class:`StiffnessQPResult`; never raises on a valid input.
+
+        Raises:
+            ConfigError: NaN/inf or out-of-range input, naming it.
+        """
+        # ---- read inputs: fast path on Python floats, exact messages from the validator otherwise
+        try:
+            e0, e1, e2 = e.tolist() if type(e) is _ndarray else e
+            v0, v1, v2 = xd.tolist() if type(xd) is _ndarray else xd
+            f0, f1, f2 = F_d.tolist() if type(F_d) is _ndarray else F_d
+            p0, p1, p2 = k_prev.tolist() if type(k_prev) is _ndarray else k_prev
+            tp = float(T_prev + 0.0)
+            h = float(dt + 0.0)
+            s = e0 + e1 + e2 + v0 + v1 + v2 + f0 + f1 + f2 + p0 + p1 + p2 + 0.0
+            # NumPy scalars in a tuple/list: their arithmetic is ~4x slower than Python floats.
+            ok = type(s) is float and s - s == 0.0 and p0 >= 0.0 and p1 >= 0.0 and p2 >= 0.0
+            ok = ok and tp - tp == 0.0 and tp >= 0.0 and h - h == 0.0 and h > 0.0
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+        if not ok:  # raises ConfigError naming the input, or returns the values as Python floats
+            (e0, e1, e2), (v0, v1, v2), (f0, f1, f2), (p0, p1, p2), tp, h = validate_step_inputs(
+                e, xd, F_d, k_prev, T_prev, dt
+            )
+
+        (kn0, kx0, fm0, q0, r0), (kn1, kx1, fm1, q1, r1), (kn2, kx2, fm2, q2, r2) = self._axes
+        z2 = self._z2
+        d0 = z2 * _sqrt(p0)
+        d1 = z2 * _sqrt(p1)
+        d2 = z2 * _sqrt(p2)
+        c0 = d0 * v0
+        c1 = d1 * v1
+        c2 = d2 * v2
+        sigma = 0.0 if tp >= self._tmax else 1.0
+        t_base = tp + h * sigma * (c0 * v0 + c1 * v1 + c2 * v2)
+        eps = self._eps
+
+        if not tp > eps:  # depleted tank: k = k_min (paper, Sec. III-C); port closed
+            y0 = kn0 * e0 + c0 - f0
+            y1 = kn1 * e1 + c1 - f1
+            y2 = kn2 * e2 + c2 - f2
+            cost = 0.5 * (q0 * y0 * y0 + q1 * y1 * y1 + q2 * y2 * y2)
+            return _Result(self._kmin, _DEPLETED, _KMIN3, False, t_base, cost, 0.0, "exact")
+
+        # ---- per axis: unconstrained minimiser u and box [lo, hi]
+        pp0 = q0 * e0 * e0 + r0
+        pp1 = q1 * e1 * e1 + r1
+        pp2 = q2 * e2 * e2 + r2
+        u0 = (r0 * kn0 - q0 * e0 * (c0 - f0)) / pp0
+        u1 = (r1 * kn1 - q1 * e1 * (c1 - f1)) / pp1
+        u2 = (r2 * kn2 - q2 * e2 * (c2 - f2)) / pp2
+        lo0, hi0, lt0, ht0, x0 = _box(e0, c0, kn0, kx0, fm0)
+        lo1, hi1, lt1, ht1, x1 = _box(e1, c1, kn1, kx1, fm1)
+        lo2, hi2, lt2, ht2, x2 = _box(e2, c2, kn2, kx2, fm2)
+        status = _RELAXED if (x0 or x1 or x2) else _OPTIMAL
+
+        # ---- lam = 0: clamp (NaN-safe: a NaN goes to lo)
+        if u0 > lo0:
+            k0, t0 = (u0, _NONE) if u0 < hi0 else (hi0, ht0)
+        else:
+            k0, t0 = lo0, lt0
+        if u1 > lo1:
+            k1, t1 = (u1, _NONE) if u1 < hi1 else (hi1, ht1)
+        else:
+            k1, t1 = lo1, lt1
+        if u2 > lo2:
+            k2, t2 = (u2, _NONE) if u2 < hi2 else (hi2, ht2)
+        else:
+            k2, t2 = lo2, lt2
+
+        a0 = h * e0 * v0
+        a1 = h * e1 * v1
+        a2 = h * e2 * v2
+        g0 = t_base - eps
+        g = g0 + a0 * (k0 - kn0) + a1 * (k1 - kn1) + a2 * (k2 - kn2)
+        lam = 0.0
+        tank_active = False
+        if not g >= 0.0:
+            # ---- tank row active: 1-D piecewise-linear root search on lam
+            s0 = a0 / pp0
+            s1 = a1 / pp1
+            s2 = a2 / pp2
+            g_max = g0
+            g_max += a0 * ((hi0 if s0 > 0.0 else lo0 if s0 < 0.0 else k0) - kn0)
+            g_max += a1 * ((hi1 if s1 > 0.0 else lo1 if s1 < 0.0 else k1) - kn1)
+            g_max += a2 * ((hi2 if s2 > 0.0 else lo2 if s2 < 0.0 else k2) - kn2)
+            if not g_max >= 0.0:  # infeasible tank row: k = k_min keeps T_new = T_base > eps
+                y0 = kn0 * e0 + c0 - f0
+                y1 = kn1 * e1 + c1 - f1
+                y2 = kn2 * e2 + c2 - f2
+                cost = 0.5 * (q0 * y0 * y0 + q1 * y1 * y1 + q2 * y2 * y2)
+                return _Result(self._kmin, _RELAXED, _KMIN3, False, t_base, cost, 0.0, "exact")
+            axes = ((u0, s0, lo0, hi0, kn0, a0), (u1, s1, lo1, hi1, kn1, a1), (u2, s2, lo2, hi2, kn2, a2))
+            bps = []
+            for u, sj, lo, hi, _, _ in axes:
+                if sj != 0.0:
+                    b = (lo - u) / sj
+                    if b > 0.0:
+                        bps.append(b)
+                    b = (hi - u) / sj
+                    if b > 0.0:
+                        bps.append(b)
+            bps.sort()
+            lam_prev = 0.0
+            g_prev = g
+            lam = bps[-1] if bps else 0.0
+            for b in bps:
+                gb = g0
+                for u, sj, lo, hi, kn, aj in axes:
+                    kj = u + b * sj
+                    gb += aj * (((kj if kj < hi else hi) if kj > lo else lo) - kn)
+                if gb >= 0.0:
+                    lam = lam_prev + (b - lam_prev) * (-g_prev / (gb - g_prev))
+                    break
+                lam_prev = b
+                g_prev = gb
+            tank_active = True
+            w = u0 + lam * s0
+            if w > lo0:
+                k0, t0 = (w, _NONE) if w < hi0 else (hi0, ht0)
+            else:
+                k0, t0 = lo0, lt0
+            w = u1 + lam * s1
+            if w > lo1:
+                k1, t1 = (w, _NONE) if w < hi1 else (hi1, ht1)
+            else:
+                k1, t1 = lo1, lt1
+            w = u2 + lam * s2
+            if w > lo2:
+                k2, t2 = (w, _NONE) if w < hi2 else (hi2, ht2)
+            else:
+                k2, t2 = lo2, lt2
+
+        y0 = k0 * e0 + c0 - f0
+        y1 = k1 * e1 + c1 - f1
+        y2 = k2 * e2 + c2 - f2
+        w0 = k0 - kn0
+        w1 = k1 - kn1
+        w2 = k2 - kn2
+        cost = 0.5 * (q0 * y0 * y0 + q1 * y1 * y1 + q2 * y2 * y2 + r0 * w0 * w0 + r1 * w1 * w1 + r2 * w2 * w2)
+        energy = t_base + (a0 * w0 + a1 * w1 + a2 * w2)
+        return _Result((k0, k1, k2), status, (t0, t1, t2), tank_active, energy, cost, lam, "exact")
+
+    def solve_horizon(self, e: Any, xd: Any, F_d: Any, k_prev: Any, T_prev: float, dt: float) -> HorizonResult:
+        """N-step form (eq. 7): only N = 1 is supported by the exact solver.
+
+        Raises:
+            NotImplementedModeError: for N > 1 (use ``make_solver("qpsolvers")``).
+        """
+        e_w, xd_w, fd_w, kp, t_prev, dt_f = validate_window_inputs(e, xd, F_d, k_prev, T_prev, dt)
+        n = int(e_w.shape[0])
+        if n != 1:
+            raise NotImplementedModeError(
+                f"solver 'exact': horizon N={n} is not implemented (the exact solver handles N = 1 only); "
+                "use make_solver('qpsolvers') for N > 1"
+            )
+        r = self.solve(e_w[0].tolist(), xd_w[0].tolist(), fd_w[0].tolist(), kp, t_prev, dt_f)
+        return HorizonResult(
+            k=np.array([r.k]),
+            status=r.status,
+            active=(r.active,),
+            tank_active=np.array([r.tank_active]),
+            energy=np.array([r.energy]),
+            cost=r.cost,
+            solver=self.name,
+        )
