@@ -1,0 +1,163 @@
+"""What one episode leaves behind: per-tick arrays and episode facts.
+
+An :class:`EpisodeRecord` is produced by the environments
+(``env.unwrapped.episode_record()``) and consumed by the metrics, the
+benchmark runner and the figures. Arrays are sampled at every control tick
+(1 kHz), world frame, SI units; forces follow DESIGN.md sec. 3 (the force the
+environment exerts on the end-effector, +z when pressing on the table).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vicbench.errors import DataFormatError
+from vicbench.io_atomic import atomic_write_bytes
+
+FORMAT = "vicbench.episode_record"
+FORMAT_VERSION = 1
+
+# name -> (trailing shape, dtype kind, unit)
+ARRAY_FIELDS: dict[str, tuple[tuple[int, ...], str, str]] = {
+    "t": ((), "f", "s"),
+    "pos": ((3,), "f", "m"),
+    "vel": ((3,), "f", "m/s"),
+    "ref_pos": ((3,), "f", "m"),
+    "ref_vel": ((3,), "f", "m/s"),
+    "ref_force": ((3,), "f", "N"),
+    "force_true": ((3,), "f", "N"),
+    "force_est": ((3,), "f", "N"),
+    "stiffness": ((3,), "f", "N/m"),
+    "tank_energy": ((), "f", "J"),
+    "phase": ((), "i", "1"),
+    "in_contact": ((), "b", "1"),
+    "disturbance": ((), "i", "1"),
+    "human_force": ((3,), "f", "N"),
+    "table_lift": ((), "f", "m"),
+    "torque_saturated": ((), "b", "1"),
+}
+"""Per-tick arrays. ``phase``: index into the task's phases (stroke i -> 2 i,
+return i -> 2 i + 1; even = contact phase). ``disturbance``: index into
+``disturbance_windows`` of the disturbance active at that tick, -1 if none."""
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """One episode, tick by tick, plus what is known about it as a whole.
+
+    Episode facts: ``safety_stop`` (bool), ``stop_time`` (s, NaN if none),
+    ``stop_reason`` ("" if none), ``duration`` (s, the nominal task length),
+    ``strokes`` (list of ((x0, y0), (x1, y1)) cleaning segments on the table,
+    m), ``pad_size`` ((x, y), m), ``wipe_force`` (minimum normal force that
+    counts as wiping, N), ``tank_eps`` (J), ``force_max`` (N per axis),
+    ``disturbance_windows`` (list of dicts with ``name``, ``t0``, ``t1``),
+    ``meta`` (free-form JSON-able dict: policy, condition, seed, versions).
+    """
+
+    t: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray
+    ref_pos: np.ndarray
+    ref_vel: np.ndarray
+    ref_force: np.ndarray
+    force_true: np.ndarray
+    force_est: np.ndarray
+    stiffness: np.ndarray
+    tank_energy: np.ndarray
+    phase: np.ndarray
+    in_contact: np.ndarray
+    disturbance: np.ndarray
+    human_force: np.ndarray
+    table_lift: np.ndarray
+    torque_saturated: np.ndarray
+    safety_stop: bool = False
+    stop_time: float = float("nan")
+    stop_reason: str = ""
+    duration: float = 0.0
+    strokes: tuple[tuple[tuple[float, float], tuple[float, float]], ...] = ()
+    pad_size: tuple[float, float] = (0.10, 0.07)
+    wipe_force: float = 5.0
+    tank_eps: float = 0.4
+    force_max: tuple[float, float, float] = (60.0, 60.0, 60.0)
+    disturbance_windows: tuple[dict[str, Any], ...] = ()
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = None
+        for name, (shape, kind, _unit) in ARRAY_FIELDS.items():
+            arr = getattr(self, name)
+            if not isinstance(arr, np.ndarray):
+                raise DataFormatError(f"EpisodeRecord.{name}: expected a numpy array, got {type(arr).__name__}")
+            if arr.shape[1:] != shape or arr.ndim != 1 + len(shape):
+                raise DataFormatError(f"EpisodeRecord.{name}: expected shape (N, {shape}), got {arr.shape}")
+            if n is None:
+                n = arr.shape[0]
+            elif arr.shape[0] != n:
+                raise DataFormatError(f"EpisodeRecord.{name}: length {arr.shape[0]} differs from t's {n}")
+            if kind == "f" and not np.all(np.isfinite(arr)):
+                raise DataFormatError(f"EpisodeRecord.{name}: contains NaN or inf")
+
+    @property
+    def steps(self) -> int:
+        """Number of control ticks recorded."""
+        return int(self.t.shape[0])
+
+    def facts(self) -> dict[str, Any]:
+        """The episode-level facts as a JSON-able dict."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            if f.name in ARRAY_FIELDS:
+                continue
+            value = getattr(self, f.name)
+            out[f.name] = _jsonable(value)
+        return out
+
+    def save(self, path: str | Path) -> None:
+        """Write ``path`` (.npz, arrays and facts) atomically."""
+        buf = io.BytesIO()
+        header = {"format": FORMAT, "version": FORMAT_VERSION, "units": {k: v[2] for k, v in ARRAY_FIELDS.items()}}
+        np.savez_compressed(
+            buf,
+            **{k: getattr(self, k) for k in ARRAY_FIELDS},
+            __header__=np.array(json.dumps(header)),
+            __facts__=np.array(json.dumps(self.facts())),
+        )
+        atomic_write_bytes(Path(path), buf.getvalue())
+
+    @classmethod
+    def load(cls, path: str | Path) -> EpisodeRecord:
+        """Read a record written by :meth:`save`; a malformed file raises :class:`DataFormatError`."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                header = json.loads(str(z["__header__"]))
+                facts = json.loads(str(z["__facts__"]))
+                arrays = {k: z[k] for k in ARRAY_FIELDS}
+        except (OSError, KeyError, ValueError) as exc:
+            raise DataFormatError(f"{path}: not a readable episode record ({exc})") from exc
+        if header.get("format") != FORMAT or header.get("version") != FORMAT_VERSION:
+            raise DataFormatError(f"{path}: format {header.get('format')!r} v{header.get('version')!r} unsupported")
+        facts["strokes"] = tuple(tuple(tuple(p) for p in s) for s in facts.get("strokes", ()))
+        facts["pad_size"] = tuple(facts.get("pad_size", (0.10, 0.07)))
+        facts["force_max"] = tuple(facts.get("force_max", (60.0, 60.0, 60.0)))
+        facts["disturbance_windows"] = tuple(facts.get("disturbance_windows", ()))
+        facts["stop_time"] = float("nan") if facts.get("stop_time") is None else float(facts["stop_time"])
+        return cls(**arrays, **facts)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    if isinstance(value, (tuple, list)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
