@@ -81,7 +81,9 @@ def test_quasi_static_contact_force_equals_k_times_e():
     assert e[2] > 0
 
 
-@pytest.mark.parametrize(("mode", "lo", "hi"), [(MotionMode.LOCOMOTION, 0.6, 1.01), (MotionMode.MANIPULATION, 0.0, 0.2)])
+@pytest.mark.parametrize(
+    ("mode", "lo", "hi"), [(MotionMode.LOCOMOTION, 0.6, 1.01), (MotionMode.MANIPULATION, 0.0, 0.2)]
+)
 def test_motion_modes_distribute_a_40cm_move(mode, lo, hi):
     loop = ClosedLoop()
     loop.reset(mode=mode)
@@ -237,11 +239,11 @@ def test_torque_saturation_is_reported():
 
 
 def test_params_are_validated_with_the_field_name():
-    with pytest.raises(ConfigError, match="ControllerParams.damping_ratio"):
+    with pytest.raises(ConfigError, match=r"ControllerParams\.damping_ratio"):
         ControllerParams(damping_ratio=-1.0)
-    with pytest.raises(ConfigError, match="ControllerParams.base_mass"):
+    with pytest.raises(ConfigError, match=r"ControllerParams\.base_mass"):
         ControllerParams(base_mass=(1.0, 0.0, 1.0))
-    with pytest.raises(ConfigError, match="ModeParams.h_arm"):
+    with pytest.raises(ConfigError, match=r"ModeParams\.h_arm"):
         ModeParams(h_arm=0.0)
-    with pytest.raises(ConfigError, match="ControllerParams.dt"):
+    with pytest.raises(ConfigError, match=r"ControllerParams\.dt"):
         ClosedLoop(controller=dataclasses.replace(ControllerParams(), dt=0.002))

@@ -183,6 +183,4 @@ class WholeBodyImpedanceController:
             arm = np.clip(requested, -self._tau_limit, self._tau_limit)
         base_tau = tau[:3]
         base_velocity = self.base.step(base_tau, self.params.dt).copy()
-        return ControlOutput(
-            arm, base_velocity, wrench, saturated, t.position, t.rotation, twist, base_tau, requested
-        )
+        return ControlOutput(arm, base_velocity, wrench, saturated, t.position, t.rotation, twist, base_tau, requested)

@@ -131,7 +131,7 @@ def _fmt(*v: float) -> str:
 
 
 @functools.cache
-def moca_arm_urdf(tool: ToolParams = ToolParams()) -> str:  # noqa: B008 - frozen, hashable default
+def moca_arm_urdf(tool: ToolParams = ToolParams()) -> str:
     """Return MOCA's arm as a URDF string (Panda without gripper, with the sponge tool).
 
     Mesh references are made absolute (``package://`` is resolved against the
@@ -178,9 +178,7 @@ def moca_arm_urdf(tool: ToolParams = ToolParams()) -> str:  # noqa: B008 - froze
     inertial = ET.SubElement(tool_link, "inertial")
     ET.SubElement(inertial, "origin", xyz=_fmt(0, 0, tool.holder_com), rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=repr(float(m)))
-    ET.SubElement(
-        inertial, "inertia", ixx=repr(ixx), ixy="0", ixz="0", iyy=repr(iyy), iyz="0", izz=repr(izz)
-    )
+    ET.SubElement(inertial, "inertia", ixx=repr(ixx), ixy="0", ixz="0", iyy=repr(iyy), iyz="0", izz=repr(izz))
     joint = ET.SubElement(root, "joint", name="tool_mount", type="fixed")
     ET.SubElement(joint, "origin", xyz="0 0 0", rpy="0 0 0")
     ET.SubElement(joint, "parent", link=FLANGE_LINK)

@@ -1,0 +1,59 @@
+"""The table-cleaning task's geometry (paper sec. IV-A, Fig. 3).
+
+Six cleaning strokes run from the top (far side, larger x) to the bottom
+(near side) of the table with the sponge in contact; five free returns bring
+the sponge back to the top, each shifted sideways (-y, to the robot's right)
+by the tool width. The strokes progress far enough sideways that the arm
+alone would end up at an awkward reach: the teacher moves the base during the
+free returns (locomotion mode) and keeps it still while cleaning
+(manipulation mode), as in the paper.
+
+Phase indices, used everywhere (records, observations, disturbances):
+stroke i -> phase 2 i, return i -> phase 2 i + 1 (even = contact phase).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from vicbench.validation import check_range
+
+
+@dataclass(frozen=True)
+class CleaningTask:
+    """Where the strokes are, in the world frame (m)."""
+
+    n_strokes: int = 6
+    x_top: float = 0.84
+    x_bottom: float = 0.60
+    y_first: float = 0.10
+    shift: float = 0.07
+    lift_height: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.n_strokes, int) or not 1 <= self.n_strokes <= 20:
+            from vicbench.errors import ConfigError
+
+            raise ConfigError(f"CleaningTask.n_strokes: expected an integer in [1, 20], got {self.n_strokes!r}")
+        check_range("CleaningTask.x_top", self.x_top, 0.3, 1.5)
+        check_range("CleaningTask.x_bottom", self.x_bottom, 0.3, self.x_top - 0.05)
+        check_range("CleaningTask.shift", self.shift, 0.0, 0.5)
+        check_range("CleaningTask.lift_height", self.lift_height, 0.01, 0.3)
+
+    @property
+    def n_phases(self) -> int:
+        """Strokes plus returns."""
+        return 2 * self.n_strokes - 1
+
+    def stroke_y(self, i: int) -> float:
+        """Lateral position of stroke ``i`` (0-based)."""
+        return self.y_first - self.shift * i
+
+    def strokes(self) -> tuple[tuple[tuple[float, float], tuple[float, float]], ...]:
+        """The cleaning segments ((x_top, y), (x_bottom, y)) on the table."""
+        return tuple(((self.x_top, self.stroke_y(i)), (self.x_bottom, self.stroke_y(i))) for i in range(self.n_strokes))
+
+
+def is_contact_phase(phase: int) -> bool:
+    """Strokes (even phases) are in contact; returns (odd phases) are free motion."""
+    return phase % 2 == 0

@@ -1,0 +1,1 @@
+"""Kinesthetic teaching: admittance interface, simulated teacher, recording sessions."""
