@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
+from vicbench.errors import ConfigError
 from vicbench.robot.description import TCP_LINK
 
 
@@ -29,8 +31,6 @@ class MomentumObserver:
 
     def __init__(self, model: pin.Model, gain: float = 100.0, frame: str = TCP_LINK) -> None:
         if not gain > 0:
-            from vicbench.errors import ConfigError
-
             raise ConfigError(f"MomentumObserver.gain: must be > 0 (1/s), got {gain}")
         self.model = model
         self.data = model.createData()
@@ -40,12 +40,14 @@ class MomentumObserver:
         self._p0 = np.zeros(7)
         self.residual = np.zeros(7)
         self.wrench = np.zeros(6)
+        # Pinocchio >= 3 fills the whole M in computeAllTerms; older versions only the upper triangle.
+        probe = np.linspace(-0.5, 0.5, model.nq)
+        pin.computeAllTerms(model, self.data, probe, probe)
+        self._symmetric_m = bool(np.array_equal(self.data.M, self.data.M.T))
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Start observing at (q, qd); the estimate starts at zero."""
-        m = pin.crba(self.model, self.data, q)
-        m = np.triu(m) + np.triu(m, 1).T
-        self._p0 = (m @ qd)[3:]
+        self._p0 = (_symmetric(pin.crba(self.model, self.data, q)) @ qd)[3:]
         self._integral = np.zeros(7)
         self.residual = np.zeros(7)
         self.wrench = np.zeros(6)
@@ -56,17 +58,22 @@ class MomentumObserver:
         Call it after the physics step, with the state reached and the torque that was applied.
         """
         model, data = self.model, self.data
-        m = pin.crba(model, data, q)
-        m = np.triu(m) + np.triu(m, 1).T
+        pin.computeAllTerms(model, data, q, qd)  # M, g and the joint Jacobians
+        m_rows = data.M[3:, :] if self._symmetric_m else _symmetric(data.M)[3:, :]
         c = pin.computeCoriolisMatrix(model, data, q, qd)
-        g = pin.computeGeneralizedGravity(model, data, q)
-        p = (m @ qd)[3:]
-        beta = (c.T @ qd)[3:] - g[3:]
+        p = m_rows @ qd
+        beta = c[:, 3:].T @ qd - data.g[3:]
         self._integral += (tau_arm + beta + self.residual) * dt
         self.residual = self.gain * (p - self._p0 - self._integral)
-        pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacement(model, data, self.frame_id)
         j_a = pin.getFrameJacobian(model, data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 3:]
-        # Least squares J_a^T F = r (7 equations, 6 unknowns).
-        self.wrench = np.linalg.solve(j_a @ j_a.T, j_a @ self.residual)
-        return self.wrench[:3].copy()
+        # Least squares J_a^T F = r (7 equations, 6 unknowns): (J_a J_a^T) F = J_a r.
+        _, wrench, info = lapack.dposv(j_a @ j_a.T, j_a @ self.residual)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"momentum observer: arm Jacobian is singular (LAPACK info={info})")
+        self.wrench = wrench
+        return wrench[:3].copy()
+
+
+def _symmetric(m: np.ndarray) -> np.ndarray:
+    return np.triu(m) + np.triu(m, 1).T

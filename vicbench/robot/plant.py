@@ -45,7 +45,9 @@ class MocaPlant:
         self._tcp_body = m.site_bodyid[self._tcp_site]
         self._skin_body = m.body(SKIN_LINK).id
         self._table_surface = m.site("table_surface").id
-        self._contact_buf = np.zeros(6)
+        self._three = np.arange(3)
+        if m.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:  # pragma: no cover - scene invariant
+            raise RuntimeError("the contact-force readout assumes elliptic friction cones")
         self._vel_buf = np.zeros(6)
         self.friction = self.params.sponge.mu_static
         self.reset()
@@ -98,28 +100,25 @@ class MocaPlant:
         """(3,) total force the table exerts on the sponge, world frame, N (MuJoCo's contact solver).
 
         Sign: the force acting on the end-effector, so pressing down on the
-        table gives +z (DESIGN.md sec. 3).
+        table gives +z (DESIGN.md sec. 3). Only the sponge-table pair can
+        collide in this scene, so every active contact is one of its points.
+        With elliptic cones the contact-frame force of contact i is
+        ``efc_force[efc_address[i] : efc_address[i] + 3]`` (normal, tangent 1,
+        tangent 2); it acts on geom2 (the table) along +normal.
         """
-        m, d = self.model, self.data
-        total = np.zeros(3)
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            if {g1, g2} != {self._sponge, self._table}:
-                continue
-            mujoco.mj_contactForce(m, d, i, self._contact_buf)
-            # Contact-frame force acts on geom2 along +normal (normal points geom1 -> geom2).
-            f_world = c.frame.reshape(3, 3).T @ self._contact_buf[:3]
-            total += f_world if g2 == self._sponge else -f_world
-        return total
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return np.zeros(3)
+        contacts = d.contact
+        adr = contacts.efc_address[:n]
+        f_local = d.efc_force[adr[:, None] + self._three]
+        frames = contacts.frame[:n].reshape(n, 3, 3)
+        return -np.einsum("nij,ni->j", frames, f_local)
 
     def in_contact(self) -> bool:
         """Whether sponge and table touch."""
-        d = self.data
-        for i in range(d.ncon):
-            if {d.contact[i].geom1, d.contact[i].geom2} == {self._sponge, self._table}:
-                return True
-        return False
+        return self.data.ncon > 0
 
     # -- actuation -----------------------------------------------------------
     def set_arm_torque(self, tau: np.ndarray) -> None:

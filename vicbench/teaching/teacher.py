@@ -46,7 +46,7 @@ from vicbench.validation import check_range
 class TeacherParams:
     """The teacher's habits (means) and how much they vary between demonstrations (spreads)."""
 
-    stroke_time: float = 3.0
+    stroke_time: float = 6.0
     return_time: float = 1.8
     shift_time: float = 1.2
     touchdown_time: float = 0.6

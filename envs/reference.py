@@ -1,0 +1,95 @@
+"""The learned reference the environments follow, and its phases.
+
+The default model (``vicbench/data/reference_default.npz``) ships with the
+package and is regenerated from scratch by ``vicbench teach`` +
+``vicbench learn`` with fixed seeds. GMR is precomputed on the 1 kHz control
+grid once per model file and cached per process.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.resources
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vicbench.errors import ConfigError
+from vicbench.learning import ReferenceTrajectory, load_model
+
+DEFAULT_REFERENCE = "reference_default.npz"
+
+
+def default_reference_path() -> Path:
+    """Path of the learned model shipped with vicbench."""
+    return Path(str(importlib.resources.files("vicbench") / "data" / DEFAULT_REFERENCE))
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A reference trajectory on the control grid and the windows of its phases."""
+
+    trajectory: ReferenceTrajectory
+    force_std: np.ndarray
+    windows: tuple[tuple[float, float], ...]
+    phase_of_tick: np.ndarray
+    path: str
+
+    @property
+    def duration(self) -> float:
+        return self.trajectory.t_end
+
+
+def phase_windows(times: np.ndarray, force_z: np.ndarray, threshold: float, min_duration: float = 0.3) -> list[
+    tuple[float, float]
+]:
+    """Alternating contact / free windows from the reference normal force.
+
+    Contact windows are where F_d,z > threshold for at least ``min_duration``
+    s (shorter blips are ignored). Window 0 (stroke 0) starts at the
+    beginning; free windows fill the gaps; the last window ends at the end.
+    """
+    contact = force_z > threshold
+    edges = np.flatnonzero(np.diff(contact.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [len(times)]])
+    runs = [(int(a), int(b), bool(contact[a])) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    dt = times[1] - times[0] if len(times) > 1 else 1.0
+    strokes = [(a, b) for a, b, c in runs if c and (b - a) * dt >= min_duration]
+    if not strokes:
+        raise ConfigError(f"reference: no contact phase (F_d,z > {threshold} N for >= {min_duration} s) found")
+    windows: list[tuple[float, float]] = []
+    t_end = float(times[-1])
+    for i, (a, b) in enumerate(strokes):
+        start = float(times[0]) if i == 0 else float(times[a])
+        windows.append((start, float(times[b - 1])))
+        if i + 1 < len(strokes):
+            windows.append((float(times[b - 1]), float(times[strokes[i + 1][0]])))
+    last_start, _ = windows[-1]
+    windows[-1] = (last_start, t_end)
+    return windows
+
+
+@functools.lru_cache(maxsize=4)
+def _load(path: str, threshold: float) -> Reference:
+    model = load_model(path)
+    traj = ReferenceTrajectory.from_model(model, rate_hz=1000.0, t_start=0.0)
+    std = traj.std[:, 6:9].copy()
+    times = traj.times
+    windows = phase_windows(times, traj.f_d[:, 2], threshold)
+    phase = np.zeros(len(times), dtype=np.int64)
+    for i, (t0, _t1) in enumerate(windows):
+        phase[times >= t0] = i
+    std.flags.writeable = False
+    phase.flags.writeable = False
+    # The covariance is not kept: only the force std is observed.
+    slim = ReferenceTrajectory(t_start=traj.t_start, rate_hz=traj.rate_hz, mean=traj.mean, covariance=None)
+    return Reference(slim, std, tuple(windows), phase, path)
+
+
+def load_reference(path: str | Path | None, threshold: float) -> Reference:
+    """The reference of model file ``path`` (None: the shipped default)."""
+    p = default_reference_path() if path is None else Path(path)
+    if not p.is_file():
+        raise ConfigError(f"reference: model file {p} does not exist")
+    return _load(str(p.resolve()), float(threshold))

@@ -1,0 +1,387 @@
+"""The table-cleaning task as a Gymnasium environment (paper sec. IV; Fig. 5 nominal, Fig. 6 disturbed).
+
+One env step is one 1 kHz control tick by default (``decision_every`` ticks
+otherwise, the stiffness held between decisions). The action is the
+translational stiffness k (N/m) of the whole-body impedance controller; the
+learned reference (GMR of the demonstrations) gives x_d and F_d; the
+rotational stiffness is constant. Every tick:
+
+1. disturbances command the table lift and the human's grasp force;
+2. the controller tracks x_d(t) with stiffness k, the plant steps once;
+3. the momentum observer updates F_ext_hat, the energy tank (the paper's,
+   corrected port) runs as an observer of the applied stiffness;
+4. the safety monitor stops the robot if |F| exceeds F_max on any axis;
+5. everything is recorded for the episode's :class:`EpisodeRecord`.
+
+Physics readouts live in :class:`vicbench.robot.plant.MocaPlant`, the task's
+reference and phases in :mod:`vicbench.envs.reference`, the disturbances in
+:mod:`vicbench.envs.disturbances`; this module is the loop.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+import vicbench
+from vicbench.closed_loop import ClosedLoop
+from vicbench.control.momentum_observer import MomentumObserver
+from vicbench.envs.disturbances import DisturbanceSpec, Scheduled, disturbance_from_mapping, paper_disturbances
+from vicbench.envs.params import TableCleaningParams, resolve_params
+from vicbench.envs.reference import Reference, load_reference
+from vicbench.episode_record import EpisodeRecord
+from vicbench.errors import ConfigError
+from vicbench.optimize import EnergyTank
+from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
+from vicbench.task import is_contact_phase
+
+OBS_KEYS_3 = ("pos", "vel", "pos_error", "force_est", "ref_pos", "ref_vel", "ref_force", "ref_force_std", "stiffness_prev")
+OBS_KEYS_1 = ("tank_energy", "time", "phase")
+CONDITIONS = ("nominal", "disturbed")
+
+
+def _disturbance_program(
+    condition: str, disturbances: Sequence[DisturbanceSpec | dict[str, Any]] | None, n_strokes: int
+) -> tuple[DisturbanceSpec, ...]:
+    if disturbances is not None:
+        out = []
+        for d in disturbances:
+            out.append(disturbance_from_mapping(dict(d)) if isinstance(d, dict) else d)
+        return tuple(out)
+    if condition == "nominal":
+        return ()
+    return paper_disturbances(n_strokes)
+
+
+class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
+    """MOCA cleans a table following a learned reference; the policy chooses the stiffness."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
+
+    def __init__(
+        self,
+        condition: str = "nominal",
+        reference: str | Path | None = None,
+        disturbances: Sequence[DisturbanceSpec | dict[str, Any]] | None = None,
+        params: TableCleaningParams | str | Path | dict[str, Any] | None = None,
+        decision_every: int | None = None,
+        max_episode_seconds: float | None = None,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (480, 640),
+    ) -> None:
+        if condition not in CONDITIONS:
+            raise ConfigError(f"condition: expected one of {CONDITIONS}, got {condition!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigError(f"render_mode: expected one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        p = resolve_params(params)
+        changes: dict[str, Any] = {}
+        if decision_every is not None:
+            changes["decision_every"] = decision_every
+        if max_episode_seconds is not None:
+            changes["max_episode_seconds"] = max_episode_seconds
+        if changes:
+            import dataclasses
+
+            p = dataclasses.replace(p, **changes)
+        self.params = p
+        self.condition = condition
+        self.render_mode = render_mode
+        self._render_size = render_size
+        self.reference: Reference = load_reference(reference, p.contact_threshold)
+        self.disturbance_specs = _disturbance_program(condition, disturbances, p.task.n_strokes)
+        self.control_dt = p.dt * p.decision_every
+
+        qp = p.qp
+        self._k_min = np.array(qp.k_min, dtype=np.float64)
+        self._k_max = np.array(qp.k_max, dtype=np.float64)
+        self._f_max = np.array(qp.F_max, dtype=np.float64)
+        self.action_space = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
+        big = np.inf
+        obs_spaces: dict[str, spaces.Space] = {k: spaces.Box(-big, big, shape=(3,), dtype=np.float64) for k in OBS_KEYS_3}
+        obs_spaces["ref_force_std"] = spaces.Box(0.0, big, shape=(3,), dtype=np.float64)
+        obs_spaces["stiffness_prev"] = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
+        obs_spaces["tank_energy"] = spaces.Box(-big, big, shape=(1,), dtype=np.float64)
+        obs_spaces["time"] = spaces.Box(0.0, big, shape=(1,), dtype=np.float64)
+        obs_spaces["phase"] = spaces.Box(0.0, float(len(self.reference.windows) - 1), shape=(1,), dtype=np.float64)
+        self.observation_space = spaces.Dict(obs_spaces)
+
+        self.loop = ClosedLoop(p.scene, p.controller)
+        self.observer = MomentumObserver(self.loop.controller.terms.model, p.observer_gain)
+        self.tank = EnergyTank(qp)
+        traj = self.reference.trajectory
+        self._ref_mean = traj.mean
+        self._ref_std = self.reference.force_std
+        self._phase_of_tick = self.reference.phase_of_tick
+        self._n_ref = traj.n_samples
+        duration = traj.t_end + p.end_hold
+        if p.max_episode_seconds is not None:
+            duration = min(duration, p.max_episode_seconds)
+        self._max_ticks = max(1, math.ceil(duration / p.dt - 1e-9))
+        self._truncating = p.max_episode_seconds is not None and p.max_episode_seconds < traj.t_end + p.end_hold
+        self._start_q = self._start_configuration()
+        self._renderer = None
+        self._viewer = None
+        self._alloc_record()
+        self._needs_reset = True
+
+    # -- setup -------------------------------------------------------------
+    def _start_configuration(self) -> np.ndarray:
+        x0 = self._ref_mean[0, 0:3]
+        seed = np.concatenate([np.zeros(3), self.loop.plant.params.arm_init])
+        return solve_arm_ik(self.loop.controller.terms.model, x0, TOOL_DOWN, seed)
+
+    def _alloc_record(self) -> None:
+        n = self._max_ticks
+        self._rec = {
+            "t": np.zeros(n),
+            "pos": np.zeros((n, 3)),
+            "vel": np.zeros((n, 3)),
+            "ref_pos": np.zeros((n, 3)),
+            "ref_vel": np.zeros((n, 3)),
+            "ref_force": np.zeros((n, 3)),
+            "force_true": np.zeros((n, 3)),
+            "force_est": np.zeros((n, 3)),
+            "stiffness": np.zeros((n, 3)),
+            "tank_energy": np.zeros(n),
+            "phase": np.zeros(n, dtype=np.int64),
+            "in_contact": np.zeros(n, dtype=bool),
+            "disturbance": np.full(n, -1, dtype=np.int64),
+            "human_force": np.zeros((n, 3)),
+            "table_lift": np.zeros(n),
+            "torque_saturated": np.zeros(n, dtype=bool),
+        }
+
+    # -- gymnasium API ---------------------------------------------------------
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        p = self.params
+        rng = self.np_random if p.randomize_disturbances else None
+        windows = list(self.reference.windows)
+        self._scheduled: list[Scheduled] = [spec.schedule(windows, rng) for spec in self.disturbance_specs]
+        self.loop.reset(arm_q=self._start_q)
+        plant = self.loop.plant
+        self.observer.reset(plant.q, plant.qd)
+        self.tank.reset()
+        self._tick = 0
+        self._k = self._k_min.copy()
+        self._force_est = np.zeros(3)
+        self._pos, self._rot = self.loop.tcp_pose()
+        self._vel = np.zeros(3)
+        self._stopped = False
+        self._stop_time = math.nan
+        self._stop_reason = ""
+        self._clipped_actions = 0
+        self._needs_reset = False
+        return self._observation(), self._info(self._empty_step_terms())
+
+    def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise ConfigError("step: call reset() before step() (and after an episode ends)")
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (3,):
+            raise ConfigError(f"action: expected shape (3,) (k_x, k_y, k_z in N/m), got {np.shape(action)}")
+        if not np.all(np.isfinite(a)):
+            raise ConfigError(f"action: stiffness must be finite, got {a.tolist()}")
+        k = np.clip(a, self._k_min, self._k_max)
+        clipped = bool(np.any(k != a))
+        self._clipped_actions += int(clipped)
+        terms = self._empty_step_terms()
+        for _ in range(self.params.decision_every):
+            self._advance(k, terms)
+            if self._stopped or self._tick >= self._max_ticks:
+                break
+        n = max(terms["ticks"], 1)
+        w = self.params.reward
+        force_term = w.force * terms["force_sq"] / n
+        pos_term = w.position * terms["pos_sq"] / n
+        k_term = w.stiffness * float(np.mean((k - self._k_min) / np.maximum(self._k_max - self._k_min, 1e-9)))
+        reward = -(force_term + pos_term + k_term) - (w.stop_penalty if self._stopped else 0.0)
+        terminated = self._stopped or (self._tick >= self._max_ticks and not self._truncating)
+        truncated = (not terminated) and self._tick >= self._max_ticks
+        if terminated or truncated:
+            self._needs_reset = True
+        terms.update({"reward_force": -force_term, "reward_position": -pos_term, "reward_stiffness": -k_term})
+        info = self._info(terms)
+        info["action_clipped"] = clipped
+        info["clipped_actions"] = self._clipped_actions
+        return self._observation(), float(reward), bool(terminated), bool(truncated), info
+
+    # -- one control tick ------------------------------------------------------
+    def _advance(self, k: np.ndarray, terms: dict[str, Any]) -> None:
+        p = self.params
+        loop, plant = self.loop, self.loop.plant
+        i = self._tick
+        t = i * p.dt
+        j = i if i < self._n_ref else self._n_ref - 1
+        ref = self._ref_mean[j]
+        x_d = ref[0:3]
+
+        lift = 0.0
+        human = np.zeros(3)
+        active = -1
+        for idx, d in enumerate(self._scheduled):
+            off = d.table_offset(t)
+            if off:
+                lift += off
+            f = d.human_force(t, self._pos, self._vel)
+            if f is not None:
+                human += f
+            if active < 0 and d.active(t):
+                active = idx
+        plant.set_table_lift(lift)
+        plant.set_tcp_external_force(human)
+
+        out = loop.tick(x_d, TOOL_DOWN, k)
+        f_est = self.observer.update(plant.q, plant.qd, out.arm_torque, p.dt)
+        f_true = plant.contact_force()
+        pos = plant.tcp_position
+        vel = out.twist[:3]
+        e = out.position - x_d
+        d_prev = 2.0 * p.qp.damping_ratio * np.sqrt(self._k)
+        self.tank.step(k, e, vel, d_prev, p.dt)
+        self._k = k
+
+        rec = self._rec
+        rec["t"][i] = t
+        rec["pos"][i] = pos
+        rec["vel"][i] = vel
+        rec["ref_pos"][i] = x_d
+        rec["ref_vel"][i] = ref[3:6]
+        rec["ref_force"][i] = ref[6:9]
+        rec["force_true"][i] = f_true
+        rec["force_est"][i] = f_est
+        rec["stiffness"][i] = k
+        rec["tank_energy"][i] = self.tank.energy
+        phase = int(self._phase_of_tick[j])
+        rec["phase"][i] = phase
+        rec["in_contact"][i] = plant.in_contact()
+        rec["disturbance"][i] = active
+        rec["human_force"][i] = human
+        rec["table_lift"][i] = plant.table_height - p.scene.table_height
+        rec["torque_saturated"][i] = bool(out.saturated.any())
+
+        self._tick = i + 1
+        self._pos, self._vel, self._force_est = pos, vel, f_est
+        terms["ticks"] += 1
+        if is_contact_phase(phase):
+            terms["force_sq"] += ((f_true[2] - ref[8]) / p.reward.force_scale) ** 2
+        terms["pos_sq"] += float(np.dot(e, e)) / p.reward.position_scale**2
+        terms["saturated"] |= bool(out.saturated.any())
+
+        signal = f_est if p.safety_signal == "estimate" else f_true
+        over = np.abs(signal) > self._f_max
+        if over.any():
+            axis = "xyz"[int(np.argmax(np.abs(signal) - self._f_max))]
+            self._stopped = True
+            self._stop_time = t + p.dt
+            self._stop_reason = f"force_limit_{axis}"
+
+    # -- observation / info ------------------------------------------------------
+    def _observation(self) -> dict[str, np.ndarray]:
+        # The reference of the tick the next action will drive.
+        j = min(self._tick, self._n_ref - 1)
+        ref = self._ref_mean[j]
+        pos = self._pos
+        return {
+            "pos": pos.copy(),
+            "vel": self._vel.copy(),
+            "pos_error": pos - ref[0:3],
+            "force_est": self._force_est.copy(),
+            "ref_pos": ref[0:3].copy(),
+            "ref_vel": ref[3:6].copy(),
+            "ref_force": ref[6:9].copy(),
+            "ref_force_std": self._ref_std[j].copy(),
+            "stiffness_prev": self._k.copy(),
+            "tank_energy": np.array([self.tank.energy]),
+            "time": np.array([self._tick * self.params.dt]),
+            "phase": np.array([float(self._phase_of_tick[j])]),
+        }
+
+    @staticmethod
+    def _empty_step_terms() -> dict[str, Any]:
+        return {"ticks": 0, "force_sq": 0.0, "pos_sq": 0.0, "saturated": False}
+
+    def _info(self, terms: dict[str, Any]) -> dict[str, Any]:
+        i = self._tick - 1
+        rec = self._rec
+        active = int(rec["disturbance"][i]) if i >= 0 else -1
+        return {
+            "contact_force": rec["force_true"][i].copy() if i >= 0 else np.zeros(3),
+            "in_contact": bool(rec["in_contact"][i]) if i >= 0 else False,
+            "safety_stop": self._stopped,
+            "stop_reason": self._stop_reason,
+            "torque_saturated": bool(terms["saturated"]),
+            "disturbance_active": active >= 0,
+            "disturbance": self._scheduled[active].name if active >= 0 else "",
+            "table_lift": float(rec["table_lift"][i]) if i >= 0 else 0.0,
+            "tank_energy": self.tank.energy,
+            "ticks": self._tick,
+            **{k: v for k, v in terms.items() if k.startswith("reward_")},
+        }
+
+    # -- episode record ----------------------------------------------------------
+    def episode_record(self) -> EpisodeRecord:
+        """Everything recorded since the last reset (arrays are copies)."""
+        n = self._tick
+        arrays = {k: v[:n].copy() for k, v in self._rec.items()}
+        p = self.params
+        return EpisodeRecord(
+            **arrays,
+            safety_stop=self._stopped,
+            stop_time=self._stop_time,
+            stop_reason=self._stop_reason,
+            duration=self._max_ticks * p.dt,
+            strokes=p.task.strokes(),
+            pad_size=(p.scene.tool.pad_size[0], p.scene.tool.pad_size[1]),
+            wipe_force=p.wipe_force,
+            tank_eps=p.qp.eps,
+            force_max=tuple(float(f) for f in p.qp.F_max),
+            disturbance_windows=tuple(d.describe() for d in getattr(self, "_scheduled", [])),
+            meta={
+                "condition": self.condition,
+                "reference": self.reference.path,
+                "vicbench": vicbench.__version__,
+                "decision_every": p.decision_every,
+                "clipped_actions": self._clipped_actions,
+                "phase_windows": [list(w) for w in self.reference.windows],
+            },
+        )
+
+    # -- rendering ----------------------------------------------------------------
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        import mujoco
+
+        plant = self.loop.plant
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                h, w = self._render_size
+                self._renderer = mujoco.Renderer(plant.model, height=h, width=w)
+            self._renderer.update_scene(plant.data, camera="overview")
+            return self._renderer.render()
+        if self._viewer is None:
+            try:
+                import mujoco.viewer
+
+                self._viewer = mujoco.viewer.launch_passive(plant.model, plant.data)
+            except Exception as exc:  # no display
+                raise ConfigError(f"render_mode='human' needs a display ({exc}); use render_mode='rgb_array'") from exc
+        self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

@@ -1,0 +1,206 @@
+"""The registered environments: API conformance, determinism, disturbances, safety, rendering."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import vicbench
+from vicbench.envs.disturbances import HumanStop, TableLift, TableShake, paper_disturbances
+from vicbench.envs.table_cleaning import OBS_KEYS_1, OBS_KEYS_3
+from vicbench.errors import ConfigError
+
+SHORT = 3.0  # seconds of task per test episode
+
+
+def make(condition: str = "nominal", **kwargs) -> gym.Env:
+    kwargs.setdefault("max_episode_seconds", SHORT)
+    return gym.make(vicbench.ENV_IDS[condition], **kwargs)
+
+
+def run(env: gym.Env, k, seed: int = 0, n: int | None = None):
+    obs, info = env.reset(seed=seed)
+    rewards = []
+    steps = 0
+    while True:
+        obs, r, term, trunc, info = env.step(np.asarray(k, dtype=float))
+        rewards.append(r)
+        steps += 1
+        if term or trunc or (n is not None and steps >= n):
+            break
+    return env.unwrapped.episode_record(), np.array(rewards), info, term, trunc
+
+
+def test_registered_ids_and_spaces():
+    for env_id in ("vicbench/TableCleaning-v0", "vicbench/TableCleaningDisturbed-v0"):
+        assert env_id in gym.registry
+    env = make()
+    assert env.action_space.shape == (3,)
+    np.testing.assert_array_equal(env.action_space.low, [200, 200, 200])
+    np.testing.assert_array_equal(env.action_space.high, [1000, 1000, 1000])
+    keys = set(env.observation_space.spaces)
+    assert keys == set(OBS_KEYS_3) | set(OBS_KEYS_1)
+    for k in OBS_KEYS_1:
+        assert env.observation_space[k].shape == (1,)
+    assert env.unwrapped.params.qp.k_min == (200.0, 200.0, 200.0)
+
+
+@pytest.mark.parametrize("condition", ["nominal", "disturbed"])
+def test_gymnasium_env_checker(condition):
+    env = make(condition, max_episode_seconds=0.2)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_flatten_observation_wrapper():
+    env = gym.wrappers.FlattenObservation(make(max_episode_seconds=0.05))
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (9 * 3 + 3,)
+    obs, *_ = env.step(env.action_space.sample())
+    assert np.all(np.isfinite(obs))
+
+
+def test_same_seed_same_trajectory_bit_for_bit():
+    a = run(make("disturbed", params={"randomize_disturbances": True}), [500, 500, 500], seed=7, n=800)[0]
+    b = run(make("disturbed", params={"randomize_disturbances": True}), [500, 500, 500], seed=7, n=800)[0]
+    for name in ("pos", "force_true", "force_est", "tank_energy", "table_lift"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert a.disturbance_windows == b.disturbance_windows
+
+
+def test_randomised_disturbances_depend_on_the_seed_within_ranges():
+    windows = {}
+    for seed in (1, 2):
+        env = make("disturbed", params={"randomize_disturbances": True})
+        env.reset(seed=seed)
+        windows[seed] = [d.describe() for d in env.unwrapped._scheduled]
+    assert windows[1] != windows[2]
+    for w in windows.values():
+        assert 0.120 <= w[0]["amplitude"] <= 0.128 and 0.040 <= w[0]["speed"] <= 0.047
+        assert 2.00 <= w[3]["frequency"] <= 2.24
+
+
+def test_actions_are_clipped_and_counted_and_nan_rejected():
+    env = make(max_episode_seconds=0.01)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([50.0, 500.0, 5000.0]))
+    assert info["action_clipped"] and info["clipped_actions"] == 1
+    assert np.all(env.unwrapped.episode_record().stiffness[-1] == [200.0, 500.0, 1000.0])
+    with pytest.raises(ConfigError, match="finite"):
+        env.step(np.array([np.nan, 500.0, 500.0]))
+    with pytest.raises(ConfigError, match=r"shape \(3,\)"):
+        env.step(np.array([500.0, 500.0]))
+
+
+def test_decision_every_holds_stiffness_between_decisions():
+    env = make(decision_every=10, max_episode_seconds=0.1)
+    env.reset(seed=0)
+    _, _, term, trunc, info = env.step(np.array([300.0, 400.0, 500.0]))
+    assert info["ticks"] == 10
+    rec = env.unwrapped.episode_record()
+    assert rec.steps == 10 and np.all(rec.stiffness == [300.0, 400.0, 500.0])
+    assert env.unwrapped.control_dt == pytest.approx(0.01)
+
+
+def test_table_lift_follows_its_disturbance_profile():
+    lift = TableLift(name="lift", at=0.2, amplitude=0.05, speed=0.05)
+    rec = run(make(disturbances=[lift], max_episode_seconds=2.6), [200, 200, 200])[0]
+    t = rec.t
+    expected = np.clip(np.minimum((t - 0.2) * 0.05, 0.05 - (t - 1.2) * 0.05), 0.0, None)
+    expected[t < 0.2] = 0.0
+    assert np.max(np.abs(rec.table_lift - expected)) < 2e-3  # servo lag of the lift actuator
+    assert rec.table_lift.max() == pytest.approx(0.05, abs=2e-3)
+
+
+def test_table_shake_frequency_and_amplitude():
+    shake = TableShake(name="shake", at=0.1, amplitude=0.04, frequency=2.0, duration=2.0)
+    rec = run(make(disturbances=[shake], max_episode_seconds=2.3), [200, 200, 200])[0]
+    z = rec.table_lift[(rec.t > 0.1) & (rec.t < 2.1)]
+    assert z.max() == pytest.approx(0.04, abs=3e-3)
+    spectrum = np.abs(np.fft.rfft(z - z.mean()))
+    freqs = np.fft.rfftfreq(len(z), 1e-3)
+    assert freqs[np.argmax(spectrum)] == pytest.approx(2.0, abs=0.3)
+
+
+def test_human_stop_holds_the_end_effector():
+    stop = HumanStop(name="stop", phase=0, delay=0.0, at=0.5, duration=1.5, axis="x")
+    rec, _, _, _, _ = run(make(disturbances=[stop], max_episode_seconds=2.5), [200, 200, 200])
+    held = (rec.t > 0.7) & (rec.t < 1.9)
+    grab_x = rec.pos[rec.t >= 0.5][0, 0]
+    # The reference moves on, the end-effector stays near the grab point along x.
+    assert np.max(np.abs(rec.pos[held, 0] - grab_x)) < 0.01
+    assert np.any(np.abs(rec.human_force[held, 0]) > 0.5)
+    assert np.all(rec.human_force[rec.t < 0.5] == 0.0)
+    assert np.all(rec.disturbance[held] == 0)
+
+
+def test_safety_stop_above_f_max_and_not_below():
+    lift = TableLift(name="lift", at=0.3, amplitude=0.12, speed=0.12)
+    rec, _, info, term, _ = run(make(disturbances=[lift], max_episode_seconds=3.0), [1000, 1000, 1000])
+    assert term and rec.safety_stop and info["safety_stop"]
+    assert rec.stop_reason == "force_limit_z"
+    assert np.max(np.abs(rec.force_est[:-1, 2])) <= 60.0 < abs(rec.force_est[-1, 2])
+    rec_ls, _, info_ls, _, trunc = run(make(disturbances=[lift], max_episode_seconds=3.0), [200, 200, 200])
+    assert not rec_ls.safety_stop and trunc
+    assert np.max(np.abs(rec_ls.force_est)) < 60.0
+
+
+def test_paper_program_is_the_six_disturbances_in_order():
+    program = paper_disturbances()
+    assert [d.name for d in program] == [
+        "1_slow_lift",
+        "2_fast_lift",
+        "3_low_freq_shake",
+        "4_high_freq_shake",
+        "5_human_stop_stroke",
+        "6_human_stop_free",
+    ]
+    assert [d.phase for d in program] == [0, 2, 4, 6, 8, 9]
+    env = make("disturbed")
+    assert tuple(env.unwrapped.disturbance_specs) == program
+
+
+def test_disturbances_from_mappings_and_bad_keys():
+    env = make(disturbances=[{"type": "table_lift", "at": 1.0, "amplitude": 0.05, "speed": 0.1}])
+    assert isinstance(env.unwrapped.disturbance_specs[0], TableLift)
+    with pytest.raises(ConfigError, match="amplitud"):
+        make(disturbances=[{"type": "table_lift", "amplitud": 0.05}])
+    with pytest.raises(ConfigError, match="disturbance.type"):
+        make(disturbances=[{"type": "earthquake"}])
+    with pytest.raises(ConfigError, match=r"TableLift\.amplitude"):
+        TableLift(amplitude=2.0)
+
+
+def test_params_override_and_validation(tmp_path):
+    env = make(params={"qp.eps": 0.45, "wipe_force": 4.0})
+    assert env.unwrapped.params.qp.eps == 0.45 and env.unwrapped.params.wipe_force == 4.0
+    cfg = tmp_path / "p.yaml"
+    cfg.write_text("qp:\n  k_min: [150, 150, 150]\ndecision_every: 5\n")
+    env = make(params=str(cfg))
+    assert env.unwrapped.params.decision_every == 5
+    assert env.action_space.low.tolist() == [150.0, 150.0, 150.0]
+    with pytest.raises(ConfigError, match="not_a_field"):
+        make(params={"not_a_field": 1})
+    with pytest.raises(ConfigError, match="decision_every"):
+        make(decision_every=0)
+    with pytest.raises(ConfigError, match="condition"):
+        vicbench.envs.table_cleaning.TableCleaningEnv(condition="windy")
+
+
+def test_tank_observer_and_info_terms():
+    rec, rewards, info, _, _ = run(make(max_episode_seconds=1.0), [600, 600, 600])
+    assert rec.tank_energy[0] != 0 and np.all(np.isfinite(rec.tank_energy))
+    assert {"reward_force", "reward_position", "reward_stiffness", "contact_force", "safety_stop"} <= set(info)
+    assert np.all(rewards <= 0)
+
+
+def test_rgb_rendering_offscreen():
+    pytest.importorskip("mujoco")
+    env = make(render_mode="rgb_array", max_episode_seconds=0.01, render_size=(120, 160))
+    env.reset(seed=0)
+    try:
+        frame = env.render()
+    except Exception as exc:  # pragma: no cover - no GL on this machine
+        pytest.skip(f"no offscreen GL: {exc}")
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 0
