@@ -98,7 +98,7 @@ def align_demos(
     method: AlignmentMethod = "linear",
     rate_hz: float = 1000.0,
     dtw_rate_hz: float = 10.0,
-    dtw_smoothing_s: float = 1.0,
+    dtw_smoothing_s: float = 0.5,
 ) -> AlignedDemos:
     """Resample ``demos`` onto a common grid of ``rate_hz`` spanning the mean duration.
 

@@ -30,6 +30,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from vicbench import __version__
 from vicbench.errors import ConfigError, DataFormatError
 from vicbench.learning.npz_io import atomic_write_files, json_writer, npz_writer, read_json, read_npz
 
@@ -185,8 +186,6 @@ def save_demo(demo: Demonstration, path: str | Path) -> Path:
     path = Path(path)
     if path.suffix != ".npz":
         raise ConfigError(f"path: a demonstration file must end in '.npz', got {str(path)!r}")
-    from vicbench import __version__
-
     arrays = {spec.name: getattr(demo, spec.name) for spec in DEMO_FIELDS}
     sidecar = {
         "format": DEMO_FORMAT_NAME,
@@ -218,8 +217,8 @@ def load_demo(path: str | Path) -> Demonstration:
     """
     path = Path(path)
     side = sidecar_path(path)
-    header = read_json(side)
     arrays = read_npz(path)
+    header = read_json(side)
     _check_sidecar(side, header)
     for spec in DEMO_FIELDS:
         if spec.name not in arrays:

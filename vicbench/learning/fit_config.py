@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from typing import Any, Final
 
 from vicbench.errors import ConfigError
-from vicbench.learning.alignment import ALIGNMENT_METHODS
+from vicbench.learning.alignment import ALIGNMENT_METHODS, AlignmentMethod
 from vicbench.validation import check_range
 
 #: Initialisations accepted by :attr:`GMMFitConfig.init`: scikit-learn's, plus
@@ -56,9 +56,10 @@ class GMMFitConfig:
             error at K = 20..60, against 4-25 mm with ``"time"``.
         standardize: fit on z-scored columns (conditioning of EM), then map the
             model back to physical units.
-        n_threads: BLAS/OpenMP threads during the fit. Pinned (default 1, also
-            the fastest for these sizes) so that the same input and seed give
-            bit-identical arrays on any machine with the same library versions.
+        n_threads: BLAS/OpenMP threads during the fit, pinned so that the same
+            input and seed give bit-identical arrays on any machine with the
+            same library versions (one thread was also the fastest here: the
+            matrices are 10 x 10).
     """
 
     n_components: int | None = None
@@ -66,13 +67,13 @@ class GMMFitConfig:
     k_max: int = 96
     k_step: int = 4
     fit_rate_hz: float = 20.0
-    alignment: str = "linear"
+    alignment: AlignmentMethod = "linear"
     dtw_rate_hz: float = 10.0
-    dtw_smoothing_s: float = 1.0
+    dtw_smoothing_s: float = 0.5
     seed: int = 0
     n_init: int = 1
     max_iter: int = 500
-    tol: float = 1e-4
+    tol: float = 1e-3
     reg_covar: float = 1e-6
     init: str = "time"
     standardize: bool = True

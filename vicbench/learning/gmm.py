@@ -28,6 +28,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
+from vicbench import __version__
 from vicbench.errors import ConfigError
 from vicbench.learning.columns import COLUMNS, INPUT_INDEX, N_COLUMNS
 from vicbench.learning.fit_config import GMMFitConfig
@@ -205,8 +206,6 @@ def _time_slices(z: np.ndarray, k: int, reg_covar: float) -> tuple[np.ndarray, n
 
 
 def _versions() -> dict[str, str]:
-    from vicbench import __version__
-
     return {
         "vicbench": __version__,
         "numpy": np.__version__,

@@ -69,6 +69,9 @@ class GMR:
         result = gmr(np.linspace(0.0, 10.0, 10_001))  # mean (T, 9), covariance (T, 9, 9)
     """
 
+    #: Query times processed together (memory ~ ``block_size * K * 9 * 8`` bytes).
+    block_size: int = 4096
+
     def __init__(self, model: GMMModel) -> None:
         i = INPUT_INDEX
         out = [j for j in range(model.means.shape[1]) if j != i]
@@ -96,20 +99,32 @@ class GMR:
     def __call__(self, t: ArrayLike, *, with_covariance: bool = True) -> GMRResult:
         """Condition on time ``t`` (s; scalar or ``(T,)``): mean ``(T, 9)``, covariance ``(T, 9, 9)``.
 
-        A scalar gives ``T = 1``. Cost: ``O(T K)`` for the mean, ``O(T K 81)``
-        with the covariance; Python only loops over K.
+        A scalar gives ``T = 1``. Fully vectorised (two matrix products for the
+        mean, one batched product for the covariance); long queries are
+        processed in blocks of :attr:`block_size` times to bound memory.
         """
         times = _as_times(t)
+        mean = np.empty((times.shape[0], self._mu_o.shape[1]))
+        covariance = np.empty((times.shape[0], *self._cov_o.shape[1:])) if with_covariance else None
+        for lo in range(0, times.shape[0], self.block_size):
+            hi = lo + self.block_size
+            self._condition(times[lo:hi], mean[lo:hi], None if covariance is None else covariance[lo:hi])
+        return GMRResult(mean, covariance)
+
+    def _condition(self, times: np.ndarray, mean: np.ndarray, covariance: np.ndarray | None) -> None:
+        """Write the conditional mean (and covariance) for ``times`` into the given views."""
         offset = times[:, None] - self._mu_t[None, :]  # (T, K)
         h = self._responsibilities(offset)
-        mean = h @ self._mu_o + (h * offset) @ self._gain
-        if not with_covariance:
-            return GMRResult(mean, None)
-        covariance = np.einsum("tk,kij->tij", h, self._cov_o)
-        for k in range(self.n_components):
-            spread = self._mu_o[k] + offset[:, k, None] * self._gain[k] - mean  # m_k(t) - mean, (T, 9)
-            covariance += h[:, k, None, None] * (spread[:, :, None] * spread[:, None, :])
-        return GMRResult(mean, covariance)
+        np.add(h @ self._mu_o, (h * offset) @ self._gain, out=mean)
+        if covariance is None:
+            return
+        n_out = self._mu_o.shape[1]
+        # Within-component term sum_k h_k S_k, then the spread term sum_k h_k d_k d_k^T with
+        # d_k = m_k(t) - mean, as W^T W where W = sqrt(h_k) d_k (T, K, 9).
+        covariance[:] = (h @ self._cov_o.reshape(self.n_components, -1)).reshape(-1, n_out, n_out)
+        spread = self._mu_o[None, :, :] + offset[:, :, None] * self._gain[None, :, :] - mean[:, None, :]
+        spread *= np.sqrt(h)[:, :, None]
+        covariance += np.matmul(np.swapaxes(spread, 1, 2), spread)
 
     def _responsibilities(self, offset: np.ndarray) -> np.ndarray:
         log_w = self._log_norm[None, :] - 0.5 * offset**2 / self._var_t[None, :]

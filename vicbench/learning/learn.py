@@ -49,7 +49,7 @@ def fit_reference(
         raise ConfigError("demos: expected at least one demonstration, got 0")
     aligned = align_demos(
         demos,
-        method=config.alignment,  # type: ignore[arg-type]  # validated by GMMFitConfig
+        method=config.alignment,
         rate_hz=config.fit_rate_hz,
         dtw_rate_hz=config.dtw_rate_hz,
         dtw_smoothing_s=config.dtw_smoothing_s,

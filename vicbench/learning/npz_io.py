@@ -113,17 +113,20 @@ def read_npz(path: Path) -> dict[str, np.ndarray]:
     path = Path(path)
     if not path.is_file():
         raise DataFormatError(f"{path}: file not found")
+    if not zipfile.is_zipfile(path):
+        raise DataFormatError(f"{path}: not a readable .npz archive (not a zip file)")
     try:
         loaded = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise DataFormatError(f"{path}: not a readable .npz archive ({exc})") from exc
-    if not isinstance(loaded, np.lib.npyio.NpzFile):
-        raise DataFormatError(f"{path}: expected a .npz archive of named arrays, got a single .npy array")
-    try:
-        with loaded:
-            return {name: loaded[name] for name in loaded.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise DataFormatError(f"{path}: corrupt .npz member ({exc})") from exc
+    out: dict[str, np.ndarray] = {}
+    with loaded:
+        for name in loaded.files:
+            try:
+                out[name] = loaded[name]
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+                raise DataFormatError(f"{path}: field {name!r} cannot be read ({exc})") from exc
+    return out
 
 
 def read_json(path: Path) -> Any:

@@ -3,7 +3,7 @@
 A stand-in for the simulated teacher, for tests, examples and figure checks:
 ``n_strokes`` cleaning strokes along +x in contact, each followed (but the
 last) by a free return lifted above the table and shifted along +y by the
-tool width (DESIGN.md Sec. 6). Each segment is a minimum-jerk motion between
+tool width (DESIGN.md Sec. 6), with a short rest at both ends. Each segment is a minimum-jerk motion between
 waypoints, so the velocity is continuous and zero at the waypoints.
 
 Forces follow the interaction model of DESIGN.md Sec. 3 with the
@@ -46,6 +46,7 @@ class SyntheticCleaningTask:
         stiffness: demonstration stiffness along z, N/m.
         friction: Coulomb friction coefficient of the sponge.
         slip_speed: speed scale of the tanh friction model, m/s.
+        rest_time: time at rest at the start and at the end, s.
         approach_time, stroke_time, transfer_time, return_time: segment
             durations of the nominal demo, s (transfer = lowering or lifting).
     """
@@ -60,6 +61,7 @@ class SyntheticCleaningTask:
     stiffness: float = 500.0
     friction: float = 0.3
     slip_speed: float = 0.01
+    rest_time: float = 1.0
     approach_time: float = 2.0
     stroke_time: float = 4.0
     transfer_time: float = 1.0
@@ -71,6 +73,7 @@ class SyntheticCleaningTask:
         for name in ("stroke_length", "tool_width", "penetration", "lift", "stiffness", "slip_speed"):
             check_range(name, getattr(self, name), 0.0, low_inclusive=False)
         check_range("friction", self.friction, 0.0)
+        check_range("rest_time", self.rest_time, 0.0)
         for name in ("approach_time", "stroke_time", "transfer_time", "return_time"):
             check_range(name, getattr(self, name), 0.0, low_inclusive=False)
 
@@ -80,6 +83,9 @@ class SyntheticCleaningTask:
         up, down = self.surface_z + self.lift, self.surface_z - self.penetration
         points = [(x0, y0, up)]
         durations: list[float] = []
+        if self.rest_time > 0.0:
+            points.append((x0, y0, up))
+            durations.append(self.rest_time)
         for i in range(self.n_strokes):
             y = y0 + i * self.tool_width
             if i > 0:
@@ -87,6 +93,9 @@ class SyntheticCleaningTask:
                 durations.append(self.return_time)
             points += [(x0, y, down), (x0 + self.stroke_length, y, down), (x0 + self.stroke_length, y, up)]
             durations += [self.approach_time if i == 0 else self.transfer_time, self.stroke_time, self.transfer_time]
+        if self.rest_time > 0.0:
+            points.append(points[-1])
+            durations.append(self.rest_time)
         return np.array(points, dtype=np.float64), np.array(durations, dtype=np.float64)
 
     @property
