@@ -83,7 +83,9 @@ class TableCleaningParams:
                 f"TableCleaningParams.decision_every: expected an integer in [1, 1000], got {self.decision_every!r}"
             )
         if self.max_episode_seconds is not None:
-            check_range("TableCleaningParams.max_episode_seconds", self.max_episode_seconds, 0.0, 3600.0, low_inclusive=False)
+            check_range(
+                "TableCleaningParams.max_episode_seconds", self.max_episode_seconds, 0.0, 3600.0, low_inclusive=False
+            )
         check_range("TableCleaningParams.end_hold", self.end_hold, 0.0, 60.0)
         check_range("TableCleaningParams.contact_threshold", self.contact_threshold, 0.0, 100.0, low_inclusive=False)
         if self.safety_signal not in ("estimate", "true"):
@@ -94,7 +96,8 @@ class TableCleaningParams:
         check_range("TableCleaningParams.observer_gain", self.observer_gain, 1.0, 1e4)
         if abs(self.controller.dt - self.scene.timestep) > 1e-12:
             raise ConfigError(
-                f"TableCleaningParams.controller.dt: {self.controller.dt} must equal scene.timestep {self.scene.timestep}"
+                f"TableCleaningParams.controller.dt: {self.controller.dt} must equal "
+                f"scene.timestep {self.scene.timestep}"
             )
 
     @property

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import importlib.resources
+import itertools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,9 +42,9 @@ class Reference:
         return self.trajectory.t_end
 
 
-def phase_windows(times: np.ndarray, force_z: np.ndarray, threshold: float, min_duration: float = 0.3) -> list[
-    tuple[float, float]
-]:
+def phase_windows(
+    times: np.ndarray, force_z: np.ndarray, threshold: float, min_duration: float = 0.3
+) -> list[tuple[float, float]]:
     """Alternating contact / free windows from the reference normal force.
 
     Contact windows are where F_d,z > threshold for at least ``min_duration``
@@ -53,7 +54,7 @@ def phase_windows(times: np.ndarray, force_z: np.ndarray, threshold: float, min_
     contact = force_z > threshold
     edges = np.flatnonzero(np.diff(contact.astype(np.int8))) + 1
     bounds = np.concatenate([[0], edges, [len(times)]])
-    runs = [(int(a), int(b), bool(contact[a])) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    runs = [(int(a), int(b), bool(contact[a])) for a, b in itertools.pairwise(bounds)]
     dt = times[1] - times[0] if len(times) > 1 else 1.0
     strokes = [(a, b) for a, b, c in runs if c and (b - a) * dt >= min_duration]
     if not strokes:

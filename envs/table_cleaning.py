@@ -28,20 +28,30 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from vicbench.envs.disturbances import DisturbanceSpec, Scheduled, disturbance_from_mapping, paper_disturbances
+from vicbench.envs.params import TableCleaningParams, resolve_params
+from vicbench.envs.reference import Reference, load_reference
 
 import vicbench
 from vicbench.closed_loop import ClosedLoop
 from vicbench.control.momentum_observer import MomentumObserver
-from vicbench.envs.disturbances import DisturbanceSpec, Scheduled, disturbance_from_mapping, paper_disturbances
-from vicbench.envs.params import TableCleaningParams, resolve_params
-from vicbench.envs.reference import Reference, load_reference
 from vicbench.episode_record import EpisodeRecord
 from vicbench.errors import ConfigError
 from vicbench.optimize import EnergyTank
 from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
 from vicbench.task import is_contact_phase
 
-OBS_KEYS_3 = ("pos", "vel", "pos_error", "force_est", "ref_pos", "ref_vel", "ref_force", "ref_force_std", "stiffness_prev")
+OBS_KEYS_3 = (
+    "pos",
+    "vel",
+    "pos_error",
+    "force_est",
+    "ref_pos",
+    "ref_vel",
+    "ref_force",
+    "ref_force_std",
+    "stiffness_prev",
+)
 OBS_KEYS_1 = ("tank_energy", "time", "phase")
 CONDITIONS = ("nominal", "disturbed")
 
@@ -78,7 +88,9 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if condition not in CONDITIONS:
             raise ConfigError(f"condition: expected one of {CONDITIONS}, got {condition!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ConfigError(f"render_mode: expected one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+            raise ConfigError(
+                f"render_mode: expected one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
         p = resolve_params(params)
         changes: dict[str, Any] = {}
         if decision_every is not None:
@@ -103,7 +115,9 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._f_max = np.array(qp.F_max, dtype=np.float64)
         self.action_space = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
         big = np.inf
-        obs_spaces: dict[str, spaces.Space] = {k: spaces.Box(-big, big, shape=(3,), dtype=np.float64) for k in OBS_KEYS_3}
+        obs_spaces: dict[str, spaces.Space] = {
+            k: spaces.Box(-big, big, shape=(3,), dtype=np.float64) for k in OBS_KEYS_3
+        }
         obs_spaces["ref_force_std"] = spaces.Box(0.0, big, shape=(3,), dtype=np.float64)
         obs_spaces["stiffness_prev"] = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
         obs_spaces["tank_energy"] = spaces.Box(-big, big, shape=(1,), dtype=np.float64)

@@ -6,10 +6,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-
-import vicbench
 from vicbench.envs.disturbances import HumanStop, TableLift, TableShake, paper_disturbances
 from vicbench.envs.table_cleaning import OBS_KEYS_1, OBS_KEYS_3
+
+import vicbench
 from vicbench.errors import ConfigError
 
 SHORT = 3.0  # seconds of task per test episode
@@ -21,11 +21,11 @@ def make(condition: str = "nominal", **kwargs) -> gym.Env:
 
 
 def run(env: gym.Env, k, seed: int = 0, n: int | None = None):
-    obs, info = env.reset(seed=seed)
+    env.reset(seed=seed)
     rewards = []
     steps = 0
     while True:
-        obs, r, term, trunc, info = env.step(np.asarray(k, dtype=float))
+        _, r, term, trunc, info = env.step(np.asarray(k, dtype=float))
         rewards.append(r)
         steps += 1
         if term or trunc or (n is not None and steps >= n):
@@ -96,7 +96,7 @@ def test_actions_are_clipped_and_counted_and_nan_rejected():
 def test_decision_every_holds_stiffness_between_decisions():
     env = make(decision_every=10, max_episode_seconds=0.1)
     env.reset(seed=0)
-    _, _, term, trunc, info = env.step(np.array([300.0, 400.0, 500.0]))
+    *_, info = env.step(np.array([300.0, 400.0, 500.0]))
     assert info["ticks"] == 10
     rec = env.unwrapped.episode_record()
     assert rec.steps == 10 and np.all(rec.stiffness == [300.0, 400.0, 500.0])
@@ -141,7 +141,7 @@ def test_safety_stop_above_f_max_and_not_below():
     assert term and rec.safety_stop and info["safety_stop"]
     assert rec.stop_reason == "force_limit_z"
     assert np.max(np.abs(rec.force_est[:-1, 2])) <= 60.0 < abs(rec.force_est[-1, 2])
-    rec_ls, _, info_ls, _, trunc = run(make(disturbances=[lift], max_episode_seconds=3.0), [200, 200, 200])
+    rec_ls, _, _, _, trunc = run(make(disturbances=[lift], max_episode_seconds=3.0), [200, 200, 200])
     assert not rec_ls.safety_stop and trunc
     assert np.max(np.abs(rec_ls.force_est)) < 60.0
 
@@ -166,7 +166,7 @@ def test_disturbances_from_mappings_and_bad_keys():
     assert isinstance(env.unwrapped.disturbance_specs[0], TableLift)
     with pytest.raises(ConfigError, match="amplitud"):
         make(disturbances=[{"type": "table_lift", "amplitud": 0.05}])
-    with pytest.raises(ConfigError, match="disturbance.type"):
+    with pytest.raises(ConfigError, match=r"disturbance\.type"):
         make(disturbances=[{"type": "earthquake"}])
     with pytest.raises(ConfigError, match=r"TableLift\.amplitude"):
         TableLift(amplitude=2.0)
@@ -204,3 +204,35 @@ def test_rgb_rendering_offscreen():
     except Exception as exc:  # pragma: no cover - no GL on this machine
         pytest.skip(f"no offscreen GL: {exc}")
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 0
+
+
+def test_stable_baselines3_env_checker_dict_and_flattened():
+    pytest.importorskip("stable_baselines3")
+    import warnings
+
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # SB3's advice on unbounded/unnormalised Boxes
+        sb3_check_env(make(max_episode_seconds=0.1).unwrapped, warn=True)
+        sb3_check_env(gym.wrappers.FlattenObservation(make(max_episode_seconds=0.1)), warn=True)
+
+
+def test_dm_env_conformance():
+    import unittest
+
+    from dm_env import test_utils
+    from vicbench.envs.dm_env_adapter import make_dm_env
+
+    class Conformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
+        def make_object_under_test(self):
+            return make_dm_env("disturbed", seed=0, max_episode_seconds=0.03)
+
+        def make_action_sequence(self):  # long enough to reach the end of the short episode
+            for _ in range(40):
+                yield np.array([500.0, 500.0, 500.0])
+
+    suite = unittest.defaultTestLoader.loadTestsFromTestCase(Conformance)
+    result = unittest.TextTestRunner(verbosity=0).run(suite)
+    assert result.wasSuccessful(), result.failures + result.errors
+    assert result.testsRun >= 4

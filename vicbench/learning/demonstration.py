@@ -31,6 +31,7 @@ from typing import Any, Final
 import numpy as np
 
 from vicbench import __version__
+from vicbench.control.modes import MotionMode
 from vicbench.errors import ConfigError, DataFormatError
 from vicbench.learning.npz_io import atomic_write_files, json_writer, npz_writer, read_json, read_npz
 
@@ -45,15 +46,12 @@ DEMO_FORMAT_NAME: Final[str] = "vicbench.demonstration"
 DEMO_FORMAT_VERSION: Final[int] = 1
 
 
-class Mode(IntEnum):
-    """Loco-manipulation mode selected by the teacher (paper Sec. III-A)."""
-
-    MANIPULATION = 0
-    LOCOMOTION = 1
+Mode = MotionMode
+"""Loco-manipulation mode recorded per sample (the controller's :class:`MotionMode`)."""
 
 
 class AdmittanceLevel(IntEnum):
-    """Admittance level selected by the teacher (DESIGN.md Sec. 6)."""
+    """Admittance level selected with the interface's button (DESIGN.md Sec. 6)."""
 
     LOW = 0
     MEDIUM = 1

@@ -16,22 +16,14 @@ translational level.
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from vicbench.control.modes import MotionMode
+from vicbench.learning.demonstration import AdmittanceLevel
 from vicbench.validation import as_vector
-
-
-class AdmittanceLevel(enum.IntEnum):
-    """The interface's admittance button."""
-
-    LOW = 0
-    MEDIUM = 1
-    HIGH = 2
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,7 @@ class TeachingConfig:
     observer_gain: float = 100.0
     ft_noise: float = 0.05
     start_hover: float = 0.012
-    end_hold: float = 0.5
+    end_hold: float = 1.0
 
     def __post_init__(self) -> None:
         check_range("TeachingConfig.demo_stiffness", self.demo_stiffness, 1.0, 5000.0)

@@ -4,7 +4,8 @@ The teacher never writes x_d or the robot state: at every tick it returns the
 wrench its hand applies to the handle (``lambda_h``, applied physically to the
 tool and measured by the interface's F/T sensor) and the buttons it holds.
 
-Its behaviour, per stroke i of :class:`vicbench.task.CleaningTask`:
+It rests for ``start_rest`` s with the sponge hovering above the first
+stroke, then, per stroke i of :class:`vicbench.task.CleaningTask`:
 
 1. **Touch down** (stroke phase): the hand descends from hover onto the table.
 2. **Clean** (stroke phase, manipulation mode): the hand travels from the top to
@@ -52,6 +53,7 @@ class TeacherParams:
     touchdown_time: float = 0.6
     lift_time: float = 0.5
     settle_time: float = 0.3
+    start_rest: float = 1.0
     press_force: float = 18.0
     hand_stiffness: float = 300.0
     hand_damping: float = 35.0
@@ -72,6 +74,7 @@ class TeacherParams:
             "touchdown_time",
             "lift_time",
             "settle_time",
+            "start_rest",
             "reaction_time",
         ):
             check_range(f"TeacherParams.{name}", getattr(self, name), 0.01, 60.0)
@@ -87,7 +90,7 @@ class TeacherParams:
 
 @dataclass(frozen=True)
 class _Segment:
-    kind: str  # "touchdown", "clean", "lift", "return", "shift", "settle"
+    kind: str  # "rest", "touchdown", "clean", "lift", "return", "shift", "settle"
     phase: int
     t0: float
     t1: float
@@ -126,7 +129,9 @@ class SimulatedTeacher:
         surface = table_height - 0.01  # the hand aims slightly into the table when touching down
         offsets = rng.normal(0.0, p.path_spread, size=(task.n_strokes, 2))
         self.segments: list[_Segment] = []
-        t = 0.0
+        first_top = np.array([task.x_top + offsets[0, 0], task.stroke_y(0) + offsets[0, 1], hover])
+        self.segments.append(_Segment("rest", 0, 0.0, p.start_rest, first_top, first_top))
+        t = p.start_rest
         for i in range(task.n_strokes):
             y = task.stroke_y(i) + offsets[i, 1]
             top = np.array([task.x_top + offsets[i, 0], y, hover])
