@@ -1,0 +1,149 @@
+"""Kinesthetic teaching: admittance interface, momentum observer, the simulated teacher's demonstrations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from vicbench.envs.reference import default_reference_path
+
+from vicbench.closed_loop import ClosedLoop
+from vicbench.control.modes import MotionMode
+from vicbench.control.momentum_observer import MomentumObserver
+from vicbench.errors import ConfigError
+from vicbench.learning import AdmittanceLevel, learn_from_directory, load_model
+from vicbench.task import CleaningTask
+from vicbench.teaching import (
+    ADMITTANCE_LEVELS,
+    AdmittanceInterface,
+    InterfaceButtons,
+    TeachingConfig,
+    record_demonstration,
+    teach,
+)
+
+
+def test_admittance_levels_are_the_papers():
+    assert [(g.mass, g.damping) for g in ADMITTANCE_LEVELS.values()] == [(6.0, 40.0), (4.0, 30.0), (2.0, 20.0)]
+
+
+@pytest.mark.parametrize("level", list(AdmittanceLevel))
+def test_admittance_reaches_terminal_velocity_f_over_d(level):
+    adm = AdmittanceInterface(0.001)
+    adm.reset(np.zeros(3), np.eye(3), InterfaceButtons(level=level))
+    force = np.array([4.0, -2.0, 1.0, 0, 0, 0])
+    for _ in range(5000):
+        adm.step(force)
+    gains = ADMITTANCE_LEVELS[level]
+    np.testing.assert_allclose(adm.xd_d, force[:3] / gains.damping, rtol=1e-6)
+    # Position: integral of v(t) = F/D (1 - exp(-t D/M)) (semi-implicit Euler, to O(dt)).
+    t, tau = 5.0, gains.mass / gains.damping
+    np.testing.assert_allclose(adm.x_d, force[:3] / gains.damping * (t - tau * (1 - np.exp(-t / tau))), rtol=2e-3)
+
+
+def test_admittance_buttons_disable_translations_and_enable_rotations():
+    adm = AdmittanceInterface(0.001)
+    adm.reset(np.ones(3), np.eye(3), InterfaceButtons(translations=False, rotations=True))
+    for _ in range(1000):
+        adm.step(np.array([5.0, 5.0, 5.0, 0.0, 0.0, 0.2]))
+    np.testing.assert_array_equal(adm.x_d, np.ones(3))
+    assert adm.rot_d[0, 1] < -0.05  # rotated about z
+    adm.buttons = InterfaceButtons(translations=True, rotations=False)
+    r = adm.rot_d.copy()
+    adm.step(np.array([5.0, 0.0, 0.0, 0.0, 0.0, 0.2]))
+    np.testing.assert_array_equal(adm.rot_d, r)
+    assert adm.x_d[0] > 1.0
+
+
+def test_momentum_observer_in_quasi_static_contact():
+    """Pressing on the table and holding: F_ext_hat = MuJoCo's contact force (RMSE < 0.1 N over 1 s)."""
+    loop = ClosedLoop()
+    obs = MomentumObserver(loop.controller.terms.model)
+    obs.reset(loop.plant.q, loop.plant.qd)
+    x0, r0 = loop.tcp_pose()
+    x_d = np.array([x0[0], x0[1], loop.plant.table_height - 0.05])
+    errors = []
+    for i in range(3000):
+        out = loop.tick(x_d, r0, np.full(3, 500.0))
+        f_hat = obs.update(loop.plant.q, loop.plant.qd, out.arm_torque, 0.001)
+        if i >= 2000:
+            errors.append(f_hat - loop.plant.contact_force())
+    rmse = np.sqrt(np.mean(np.square(errors), axis=0))
+    assert loop.plant.contact_force()[2] > 10
+    assert np.all(rmse < 0.1), rmse
+    with pytest.raises(ConfigError, match="gain"):
+        MomentumObserver(loop.controller.terms.model, gain=0.0)
+
+
+def test_momentum_observer_sees_an_external_push_in_free_space():
+    loop = ClosedLoop()
+    obs = MomentumObserver(loop.controller.terms.model)
+    obs.reset(loop.plant.q, loop.plant.qd)
+    x0, r0 = loop.tcp_pose()
+    push = np.array([5.0, -3.0, 4.0])
+    loop.plant.set_tcp_external_force(push)
+    for _ in range(1500):
+        out = loop.tick(x0, r0, np.full(3, 500.0))
+        f_hat = obs.update(loop.plant.q, loop.plant.qd, out.arm_torque, 0.001)
+    np.testing.assert_allclose(f_hat, push, atol=0.05)
+
+
+@pytest.fixture(scope="module")
+def demo():
+    return record_demonstration(0)
+
+
+def _runs(mask: np.ndarray, min_len: int) -> list[tuple[int, int]]:
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(int), 0]))
+    return [(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a >= min_len]
+
+
+def test_demonstration_has_six_contact_strokes_and_five_free_returns(demo):
+    fz = demo.f_contact[:, 2]
+    strokes = _runs(fz > 3.0, 1000)  # >= 1 s of pressing
+    returns = _runs(fz < 0.5, 1000)
+    inner_returns = [r for r in returns if strokes[0][1] <= r[0] and r[1] <= strokes[-1][0]]
+    assert len(strokes) == 6
+    assert len(inner_returns) == 5
+    press = np.concatenate([fz[a + 1000 : b - 200] for a, b in strokes])
+    assert 10.0 < np.median(press) < 30.0  # a person pressing a sponge
+    assert np.max(np.abs(demo.f_contact)) < 60.0
+    # Each stroke runs top -> bottom (x decreases) and is shifted by ~ the tool width in y.
+    ys = [np.median(demo.x_d[a:b, 1]) for a, b in strokes]
+    assert np.allclose(np.diff(ys), -0.07, atol=0.015)
+    for a, b in strokes:
+        assert demo.x_d[a, 0] - demo.x_d[b - 1, 0] > 0.15
+
+
+def test_teacher_uses_locomotion_to_shift_and_high_admittance(demo):
+    assert set(np.unique(demo.mode)) == {int(MotionMode.MANIPULATION), int(MotionMode.LOCOMOTION)}
+    assert np.all(demo.admittance_level == int(AdmittanceLevel.HIGH))
+    loco = demo.mode == int(MotionMode.LOCOMOTION)
+    assert np.all(demo.f_contact[loco, 2] < 1.0)  # never in contact while the base moves
+    assert len(_runs(loco, 100)) == 5
+
+
+def test_force_estimate_tracks_contact_force_over_the_demo(demo):
+    err = demo.f_ext_hat - demo.f_contact
+    rmse = np.sqrt(np.mean(err**2, axis=0))
+    # Whole demonstration, stick-slip included; the human's wrench is decoupled (subtracted).
+    assert np.all(rmse < [1.0, 0.5, 1.5]), rmse
+
+
+def test_demonstrations_vary_like_a_persons():
+    short = TeachingConfig(task=CleaningTask(n_strokes=2))
+    a = record_demonstration(1, short)
+    b = record_demonstration(2, short)
+    assert a.metadata["teacher_draw"] != b.metadata["teacher_draw"]
+    assert abs(a.duration - b.duration) > 0.05
+
+
+@pytest.mark.slow
+def test_regeneration_reproduces_the_shipped_model(tmp_path):
+    """``vicbench teach`` + ``vicbench learn`` with the default seeds give the model that ships."""
+    teach(tmp_path / "demos", 3, 0)
+    result = learn_from_directory(tmp_path / "demos", tmp_path / "model.npz")
+    shipped = load_model(default_reference_path())
+    assert result.model.n_components == shipped.n_components
+    np.testing.assert_allclose(result.model.priors, shipped.priors, rtol=1e-7, atol=1e-12)
+    np.testing.assert_allclose(result.model.means, shipped.means, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(result.model.covariances, shipped.covariances, rtol=1e-6, atol=1e-12)
