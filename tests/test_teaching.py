@@ -134,7 +134,11 @@ def test_demonstrations_vary_like_a_persons():
     a = record_demonstration(1, short)
     b = record_demonstration(2, short)
     assert a.metadata["teacher_draw"] != b.metadata["teacher_draw"]
-    assert abs(a.duration - b.duration) > 0.05
+    n = min(a.n_samples, b.n_samples)
+    assert np.mean(np.abs(a.x_d[:n] - b.x_d[:n])) > 0.002  # different timing and path offsets
+    pa = np.median(a.f_contact[a.f_contact[:, 2] > 3, 2])
+    pb = np.median(b.f_contact[b.f_contact[:, 2] > 3, 2])
+    assert abs(pa - pb) > 0.2  # a different pressing force
 
 
 @pytest.mark.slow
