@@ -15,6 +15,7 @@
     <headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/>
   </visual>
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.75 0.82 0.9" rgb2="0.35 0.4 0.5" width="256" height="256"/>
     <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.80" rgb2="0.70 0.70 0.68" width="512" height="512"/>
     <material name="floor" texture="grid" texrepeat="8 8" reflectance="0.05"/>
     <material name="base" rgba="0.25 0.27 0.30 1"/>
@@ -24,7 +25,7 @@
   <worldbody>
     <light name="sun" pos="1 -1 3" dir="-0.3 0.3 -1" directional="true" castshadow="true"/>
     <geom name="floor" type="plane" size="4 4 0.05" material="floor" contype="0" conaffinity="0"/>
-    <camera name="overview" pos="2.2 -1.6 1.7" xyaxes="0.6 0.8 0 -0.35 0.26 0.9"/>
+    <camera name="overview" pos="1.0 -2.0 1.6" mode="targetbody" target="table_top"/>
     <camera name="side" pos="0.8 -1.9 1.0" xyaxes="1 0 0 0 0.25 0.97"/>
 
     <!-- MOCA base: SUMMIT-XL STEEL, ~0.84 x 0.52 x 0.42 m, ~90 kg. -->

@@ -126,7 +126,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.observation_space = spaces.Dict(obs_spaces)
 
         self.loop = ClosedLoop(p.scene, p.controller)
-        self.observer = MomentumObserver(self.loop.controller.terms.model, p.observer_gain)
+        terms = self.loop.controller.terms
+        self.observer = MomentumObserver(terms.model, p.observer_gain, terms=terms)
         self.tank = EnergyTank(qp)
         traj = self.reference.trajectory
         self._ref_mean = traj.mean

@@ -124,15 +124,18 @@ def test_table_shake_frequency_and_amplitude():
 
 
 def test_human_stop_holds_the_end_effector():
-    stop = HumanStop(name="stop", phase=0, delay=0.0, at=0.5, duration=1.5, axis="x")
-    rec, _, _, _, _ = run(make(disturbances=[stop], max_episode_seconds=2.5), [200, 200, 200])
-    held = (rec.t > 0.7) & (rec.t < 1.9)
-    grab_x = rec.pos[rec.t >= 0.5][0, 0]
-    # The reference moves on, the end-effector stays near the grab point along x.
+    """Grabbed during the first stroke: the reference moves on, the end-effector stays put along x."""
+    stop = HumanStop(name="stop", at=3.0, duration=1.5, axis="x")
+    rec, _, _, _, _ = run(make(disturbances=[stop], max_episode_seconds=5.0), [200, 200, 200])
+    held = (rec.t > 3.2) & (rec.t < 4.4)
+    grab_x = rec.pos[rec.t >= 3.0][0, 0]
+    assert np.ptp(rec.ref_pos[held, 0]) > 0.03  # the reference kept moving
     assert np.max(np.abs(rec.pos[held, 0] - grab_x)) < 0.01
-    assert np.any(np.abs(rec.human_force[held, 0]) > 0.5)
-    assert np.all(rec.human_force[rec.t < 0.5] == 0.0)
+    assert np.max(np.abs(rec.human_force[held, 0])) > 3.0
+    assert np.all(rec.human_force[rec.t < 3.0] == 0.0)
     assert np.all(rec.disturbance[held] == 0)
+    free = run(make(max_episode_seconds=5.0), [200, 200, 200])[0]
+    assert abs(free.pos[free.t > 4.3][0, 0] - grab_x) > 0.03  # without the human it would have moved
 
 
 def test_safety_stop_above_f_max_and_not_below():

@@ -24,30 +24,31 @@ from scipy.linalg import lapack
 
 from vicbench.errors import ConfigError
 from vicbench.robot.description import TCP_LINK
+from vicbench.robot.model_terms import WholeBodyTerms
 
 
 class MomentumObserver:
     """Generalized-momentum observer of the arm's external torques and the TCP force."""
 
-    def __init__(self, model: pin.Model, gain: float = 100.0, frame: str = TCP_LINK) -> None:
+    def __init__(
+        self, model: pin.Model, gain: float = 100.0, frame: str = TCP_LINK, terms: WholeBodyTerms | None = None
+    ) -> None:
+        """``terms``: share the controller's model evaluations (same model and frame) instead of recomputing."""
         if not gain > 0:
             raise ConfigError(f"MomentumObserver.gain: must be > 0 (1/s), got {gain}")
         self.model = model
-        self.data = model.createData()
+        self.terms = terms if terms is not None else WholeBodyTerms(model, frame)
+        self.data = self.terms.data
         self.gain = float(gain)
-        self.frame_id = model.getFrameId(frame)
         self._integral = np.zeros(7)
         self._p0 = np.zeros(7)
         self.residual = np.zeros(7)
         self.wrench = np.zeros(6)
-        # Pinocchio >= 3 fills the whole M in computeAllTerms; older versions only the upper triangle.
-        probe = np.linspace(-0.5, 0.5, model.nq)
-        pin.computeAllTerms(model, self.data, probe, probe)
-        self._symmetric_m = bool(np.array_equal(self.data.M, self.data.M.T))
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Start observing at (q, qd); the estimate starts at zero."""
-        self._p0 = (_symmetric(pin.crba(self.model, self.data, q)) @ qd)[3:]
+        self.terms.update(q, qd)
+        self._p0 = (self.terms.full_inertia() @ qd)[3:]
         self._integral = np.zeros(7)
         self.residual = np.zeros(7)
         self.wrench = np.zeros(6)
@@ -57,16 +58,15 @@ class MomentumObserver:
 
         Call it after the physics step, with the state reached and the torque that was applied.
         """
-        model, data = self.model, self.data
-        pin.computeAllTerms(model, data, q, qd)  # M, g and the joint Jacobians
-        m_rows = data.M[3:, :] if self._symmetric_m else _symmetric(data.M)[3:, :]
-        c = pin.computeCoriolisMatrix(model, data, q, qd)
-        p = m_rows @ qd
+        terms = self.terms
+        terms.update(q, qd)  # M, g, the TCP Jacobian (shared with the controller's next tick)
+        data = terms.data
+        c = pin.computeCoriolisMatrix(self.model, data, q, qd)
+        p = terms.full_inertia()[3:, :] @ qd
         beta = c[:, 3:].T @ qd - data.g[3:]
         self._integral += (tau_arm + beta + self.residual) * dt
         self.residual = self.gain * (p - self._p0 - self._integral)
-        pin.updateFramePlacement(model, data, self.frame_id)
-        j_a = pin.getFrameJacobian(model, data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 3:]
+        j_a = terms.jacobian[:, 3:]
         # Least squares J_a^T F = r (7 equations, 6 unknowns): (J_a J_a^T) F = J_a r.
         _, wrench, info = lapack.dposv(j_a @ j_a.T, j_a @ self.residual)
         if info != 0:
@@ -74,6 +74,3 @@ class MomentumObserver:
         self.wrench = wrench
         return wrench[:3].copy()
 
-
-def _symmetric(m: np.ndarray) -> np.ndarray:
-    return np.triu(m) + np.triu(m, 1).T

@@ -28,16 +28,35 @@ class WholeBodyTerms:
         self.jacobian = np.zeros((6, model.nv))
         self.position = np.zeros(3)
         self.rotation = np.eye(3)
+        self._at_q = np.full(model.nq, np.nan)
+        self._at_v = np.full(model.nv, np.nan)
+        # Pinocchio >= 3 fills the whole M in computeAllTerms; older versions only its upper triangle.
+        probe = np.linspace(-0.5, 0.5, model.nq)
+        pin.computeAllTerms(model, self.data, probe, probe)
+        self.full_inertia_is_symmetric = bool(np.array_equal(self.data.M, self.data.M.T))
 
     def symmetric_arm_inertia(self) -> np.ndarray:
         """M_a as a full symmetric matrix (from its upper triangle)."""
         m = self.arm_inertia
         return np.triu(m) + np.triu(m, 1).T
 
+    def full_inertia(self) -> np.ndarray:
+        """The whole-body M(q) (10 x 10, symmetric) at the last update."""
+        m = self.data.M
+        return m if self.full_inertia_is_symmetric else np.triu(m) + np.triu(m, 1).T
+
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Evaluate every quantity at (q, v)."""
+        """Evaluate every quantity at (q, v); a repeated call at the same (q, v) costs nothing.
+
+        The plant's state after a physics step is read twice (the force observer,
+        then the next control tick), so the cache halves the model evaluations.
+        """
+        if np.array_equal(q, self._at_q) and np.array_equal(v, self._at_v):
+            return
         model, data = self.model, self.data
-        pin.computeAllTerms(model, data, q, v)  # crba, nle, joint Jacobians, kinematics
+        pin.computeAllTerms(model, data, q, v)  # crba, nle, g, joint Jacobians, kinematics
+        self._at_q[:] = q
+        self._at_v[:] = v
         # Upper triangle is what crba guarantees; consumers read only that (LAPACK 'U').
         self.arm_inertia = data.M[3:, 3:].copy()
         self.bias = data.nle.copy()
