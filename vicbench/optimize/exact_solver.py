@@ -20,14 +20,19 @@ so ``g(k(lam))`` is continuous, piecewise linear and nondecreasing in ``lam``
 2. Otherwise ``lam > 0`` with ``g(k(lam)) = 0`` (complementary slackness). The
    largest value of ``g`` over the boxes is ``g(k(inf))``; if it is negative the
    row is infeasible (defined answer: ``k = k_min``). Else the root lies on one
-   linear segment between consecutive breakpoints: walk the sorted breakpoints
-   until ``g >= 0`` and interpolate linearly, which is exact on that segment
-   (no bisection tolerance).
+   linear segment between consecutive breakpoints: walk the sorted breakpoints,
+   tracking ``g`` and its slope, until ``g >= 0`` and solve that linear piece,
+   which is exact (no bisection tolerance).
 
 The KKT conditions of this convex QP then hold with the box multipliers read off
-the clamps, so ``k(lam)`` is the unique global optimum. Everything runs on
-Python floats (no NumPy array is created per call): about 2-4 microseconds per
-solve on a 3 GHz core, see ``experiments/bench_qp.py``.
+the clamps, so ``k(lam)`` is the unique global optimum.
+
+Fast path: the minimiser over the stiffness bounds alone is computed first; if
+it meets the force bounds strictly and the tank row, it is also the minimiser
+over the smaller feasible set and the boxes are never built. Everything runs on
+Python floats (no NumPy array is created per call; NumPy inputs are read once
+with ``tolist``): about 2 us per solve on the benchmark's instances, ~4 us when
+the tank row binds (``experiments/bench_qp.py``).
 
 Numerical guarantees: for any finite input, ``k`` lies within
 ``[k_min, k_max]`` (a NaN from float overflow clamps to the lower bound); the
@@ -51,6 +56,7 @@ __all__ = ["ExactSolver"]
 _ndarray = np.ndarray
 _sqrt = math.sqrt
 _INF = math.inf
+_NAN = math.nan
 _NONE = ActiveBound.NONE
 _KMIN = ActiveBound.K_MIN
 _KMAX = ActiveBound.K_MAX
@@ -61,6 +67,7 @@ _DEPLETED = SolveStatus.TANK_DEPLETED
 _RELAXED = SolveStatus.INFEASIBLE_RELAXED
 _KMIN3 = (_KMIN, _KMIN, _KMIN)
 _Result = StiffnessQPResult
+_new = tuple.__new__  # builds the NamedTuple without its Python-level __new__
 
 
 def _box(e: float, c: float, kmin: float, kmax: float, fmax: float) -> tuple[float, float, Any, Any, bool]:
@@ -96,6 +103,30 @@ def _box(e: float, c: float, kmin: float, kmax: float, fmax: float) -> tuple[flo
     return kmin, kmin, _KMIN, _KMIN, True
 
 
+def _events(u: float, s: float, lo: float, hi: float, a: float, ev: list[tuple[float, float]]) -> float:
+    """Append the (lam, slope change) events of one axis; return its slope contribution at lam = 0+.
+
+    ``k(lam) = clamp(u + lam s, lo, hi)`` moves while lam is between the two
+    breakpoints; while it moves it adds ``a s = a^2 / P > 0`` to dg/dlam.
+    """
+    if s > 0.0:
+        t_end = (hi - u) / s
+        t_start = (lo - u) / s
+    elif s < 0.0:
+        t_end = (lo - u) / s
+        t_start = (hi - u) / s
+    else:
+        return 0.0
+    if not t_end > 0.0:  # already at its final bound for every lam >= 0
+        return 0.0
+    w = a * s
+    ev.append((t_end, -w))
+    if t_start > 0.0:
+        ev.append((t_start, w))
+        return 0.0
+    return w
+
+
 class ExactSolver:
     """Exact solver of eq. (17) with N = 1 (registry name ``"exact"``).
 
@@ -112,12 +143,12 @@ class ExactSolver:
 
     name: str = "exact"
 
-    __slots__ = ("_axes", "_eps", "_kmin", "_tmax", "_z2", "params")
+    __slots__ = ("_eps", "_flat", "_kmin", "_tmax", "_z2", "params")
 
     def __init__(self, params: StiffnessQPParams | None = None) -> None:
         p = StiffnessQPParams() if params is None else params
         self.params: StiffnessQPParams = p
-        self._axes = tuple(zip(p.k_min, p.k_max, p.F_max, p.Q, p.R, strict=True))
+        self._flat = (*p.k_min, *p.k_max, *p.F_max, *p.Q, *p.R)
         self._kmin = p.k_min
         self._eps = p.eps
         self._tmax = _INF if p.T_max is None else p.T_max
@@ -149,12 +180,16 @@ class ExactSolver:
             v0, v1, v2 = xd.tolist() if type(xd) is _ndarray else xd
             f0, f1, f2 = F_d.tolist() if type(F_d) is _ndarray else F_d
             p0, p1, p2 = k_prev.tolist() if type(k_prev) is _ndarray else k_prev
-            tp = float(T_prev + 0.0)
-            h = float(dt + 0.0)
-            s = e0 + e1 + e2 + v0 + v1 + v2 + f0 + f1 + f2 + p0 + p1 + p2 + 0.0
-            # NumPy scalars in a tuple/list: their arithmetic is ~4x slower than Python floats.
-            ok = type(s) is float and s - s == 0.0 and p0 >= 0.0 and p1 >= 0.0 and p2 >= 0.0
-            ok = ok and tp - tp == 0.0 and tp >= 0.0 and h - h == 0.0 and h > 0.0
+            # "+ 0.0" rejects strings; bools are sent to the validator (which rejects them) via NaN
+            tp = T_prev if type(T_prev) is float else float(T_prev + 0.0) if type(T_prev) is not bool else _NAN
+            h = dt if type(dt) is float else float(dt + 0.0) if type(dt) is not bool else _NAN
+            s = e0 + e1 + e2 + v0 + v1 + v2 + f0 + f1 + f2 + p0 + p1 + p2 + tp + h
+            if type(s) is not float:  # NumPy scalars in a tuple/list: ~4x slower arithmetic than floats
+                e0, e1, e2, v0, v1, v2 = float(e0), float(e1), float(e2), float(v0), float(v1), float(v2)
+                f0, f1, f2, p0, p1, p2 = float(f0), float(f1), float(f2), float(p0), float(p1), float(p2)
+                s = e0 + e1 + e2 + v0 + v1 + v2 + f0 + f1 + f2 + p0 + p1 + p2 + tp + h
+            # s - s is NaN iff some value is NaN/inf (or the finite sum overflowed: the validator decides)
+            ok = s - s == 0.0 and p0 >= 0.0 and p1 >= 0.0 and p2 >= 0.0 and tp >= 0.0 and h > 0.0
         except (TypeError, ValueError, OverflowError):
             ok = False
         if not ok:  # raises ConfigError naming the input, or returns the values as Python floats
@@ -162,7 +197,7 @@ class ExactSolver:
                 e, xd, F_d, k_prev, T_prev, dt
             )
 
-        (kn0, kx0, fm0, q0, r0), (kn1, kx1, fm1, q1, r1), (kn2, kx2, fm2, q2, r2) = self._axes
+        kn0, kn1, kn2, kx0, kx1, kx2, fm0, fm1, fm2, q0, q1, q2, r0, r1, r2 = self._flat
         z2 = self._z2
         d0 = z2 * _sqrt(p0)
         d1 = z2 * _sqrt(p1)
@@ -179,106 +214,122 @@ class ExactSolver:
             y1 = kn1 * e1 + c1 - f1
             y2 = kn2 * e2 + c2 - f2
             cost = 0.5 * (q0 * y0 * y0 + q1 * y1 * y1 + q2 * y2 * y2)
-            return _Result(self._kmin, _DEPLETED, _KMIN3, False, t_base, cost, 0.0, "exact")
+            return _new(_Result, (self._kmin, _DEPLETED, _KMIN3, False, t_base, cost, 0.0, "exact"))
 
-        # ---- per axis: unconstrained minimiser u and box [lo, hi]
+        # ---- per axis: unconstrained minimiser u, clamped to the stiffness bounds (NaN-safe: NaN -> k_min)
         pp0 = q0 * e0 * e0 + r0
         pp1 = q1 * e1 * e1 + r1
         pp2 = q2 * e2 * e2 + r2
         u0 = (r0 * kn0 - q0 * e0 * (c0 - f0)) / pp0
         u1 = (r1 * kn1 - q1 * e1 * (c1 - f1)) / pp1
         u2 = (r2 * kn2 - q2 * e2 * (c2 - f2)) / pp2
-        lo0, hi0, lt0, ht0, x0 = _box(e0, c0, kn0, kx0, fm0)
-        lo1, hi1, lt1, ht1, x1 = _box(e1, c1, kn1, kx1, fm1)
-        lo2, hi2, lt2, ht2, x2 = _box(e2, c2, kn2, kx2, fm2)
-        status = _RELAXED if (x0 or x1 or x2) else _OPTIMAL
-
-        # ---- lam = 0: clamp (NaN-safe: a NaN goes to lo)
-        if u0 > lo0:
-            k0, t0 = (u0, _NONE) if u0 < hi0 else (hi0, ht0)
+        if u0 > kn0:
+            k0, t0 = (u0, _NONE) if u0 < kx0 else (kx0, _KMAX)
         else:
-            k0, t0 = lo0, lt0
-        if u1 > lo1:
-            k1, t1 = (u1, _NONE) if u1 < hi1 else (hi1, ht1)
+            k0, t0 = kn0, _KMIN
+        if u1 > kn1:
+            k1, t1 = (u1, _NONE) if u1 < kx1 else (kx1, _KMAX)
         else:
-            k1, t1 = lo1, lt1
-        if u2 > lo2:
-            k2, t2 = (u2, _NONE) if u2 < hi2 else (hi2, ht2)
+            k1, t1 = kn1, _KMIN
+        if u2 > kn2:
+            k2, t2 = (u2, _NONE) if u2 < kx2 else (kx2, _KMAX)
         else:
-            k2, t2 = lo2, lt2
-
+            k2, t2 = kn2, _KMIN
         a0 = h * e0 * v0
         a1 = h * e1 * v1
         a2 = h * e2 * v2
         g0 = t_base - eps
         g = g0 + a0 * (k0 - kn0) + a1 * (k1 - kn1) + a2 * (k2 - kn2)
+        w0 = k0 * e0 + c0
+        w1 = k1 * e1 + c1
+        w2 = k2 * e2 + c2
         lam = 0.0
         tank_active = False
-        if not g >= 0.0:
-            # ---- tank row active: 1-D piecewise-linear root search on lam
-            s0 = a0 / pp0
-            s1 = a1 / pp1
-            s2 = a2 / pp2
-            g_max = g0
-            g_max += a0 * ((hi0 if s0 > 0.0 else lo0 if s0 < 0.0 else k0) - kn0)
-            g_max += a1 * ((hi1 if s1 > 0.0 else lo1 if s1 < 0.0 else k1) - kn1)
-            g_max += a2 * ((hi2 if s2 > 0.0 else lo2 if s2 < 0.0 else k2) - kn2)
-            if not g_max >= 0.0:  # infeasible tank row: k = k_min keeps T_new = T_base > eps
-                y0 = kn0 * e0 + c0 - f0
-                y1 = kn1 * e1 + c1 - f1
-                y2 = kn2 * e2 + c2 - f2
-                cost = 0.5 * (q0 * y0 * y0 + q1 * y1 * y1 + q2 * y2 * y2)
-                return _Result(self._kmin, _RELAXED, _KMIN3, False, t_base, cost, 0.0, "exact")
-            axes = ((u0, s0, lo0, hi0, kn0, a0), (u1, s1, lo1, hi1, kn1, a1), (u2, s2, lo2, hi2, kn2, a2))
-            bps = []
-            for u, sj, lo, hi, _, _ in axes:
-                if sj != 0.0:
-                    b = (lo - u) / sj
-                    if b > 0.0:
-                        bps.append(b)
-                    b = (hi - u) / sj
-                    if b > 0.0:
-                        bps.append(b)
-            bps.sort()
-            lam_prev = 0.0
-            g_prev = g
-            lam = bps[-1] if bps else 0.0
-            for b in bps:
-                gb = g0
-                for u, sj, lo, hi, kn, aj in axes:
-                    kj = u + b * sj
-                    gb += aj * (((kj if kj < hi else hi) if kj > lo else lo) - kn)
-                if gb >= 0.0:
-                    lam = lam_prev + (b - lam_prev) * (-g_prev / (gb - g_prev))
-                    break
-                lam_prev = b
-                g_prev = gb
-            tank_active = True
-            w = u0 + lam * s0
-            if w > lo0:
-                k0, t0 = (w, _NONE) if w < hi0 else (hi0, ht0)
+        status = _OPTIMAL
+        if not (g >= 0.0 and -fm0 < w0 < fm0 and -fm1 < w1 < fm1 and -fm2 < w2 < fm2):
+            # ---- a force bound or the tank row binds: per-axis boxes with the force bounds folded in.
+            # (Fast path above: the minimiser over the stiffness box already meets the force bounds strictly
+            # and the tank row, so it is the minimiser over the smaller feasible set too.)
+            lo0, hi0, lt0, ht0, x0 = _box(e0, c0, kn0, kx0, fm0)
+            lo1, hi1, lt1, ht1, x1 = _box(e1, c1, kn1, kx1, fm1)
+            lo2, hi2, lt2, ht2, x2 = _box(e2, c2, kn2, kx2, fm2)
+            if x0 or x1 or x2:
+                status = _RELAXED
+            if u0 > lo0:
+                k0, t0 = (u0, _NONE) if u0 < hi0 else (hi0, ht0)
             else:
                 k0, t0 = lo0, lt0
-            w = u1 + lam * s1
-            if w > lo1:
-                k1, t1 = (w, _NONE) if w < hi1 else (hi1, ht1)
+            if u1 > lo1:
+                k1, t1 = (u1, _NONE) if u1 < hi1 else (hi1, ht1)
             else:
                 k1, t1 = lo1, lt1
-            w = u2 + lam * s2
-            if w > lo2:
-                k2, t2 = (w, _NONE) if w < hi2 else (hi2, ht2)
+            if u2 > lo2:
+                k2, t2 = (u2, _NONE) if u2 < hi2 else (hi2, ht2)
             else:
                 k2, t2 = lo2, lt2
+            g = g0 + a0 * (k0 - kn0) + a1 * (k1 - kn1) + a2 * (k2 - kn2)
+            if not g >= 0.0:
+                # ---- tank row active: 1-D piecewise-linear root search on lam
+                s0 = a0 / pp0
+                s1 = a1 / pp1
+                s2 = a2 / pp2
+                g_max = g0
+                g_max += a0 * ((hi0 if s0 > 0.0 else lo0 if s0 < 0.0 else k0) - kn0)
+                g_max += a1 * ((hi1 if s1 > 0.0 else lo1 if s1 < 0.0 else k1) - kn1)
+                g_max += a2 * ((hi2 if s2 > 0.0 else lo2 if s2 < 0.0 else k2) - kn2)
+                if not g_max >= 0.0:  # infeasible tank row: k = k_min keeps T_new = T_base > eps
+                    y0 = kn0 * e0 + c0 - f0
+                    y1 = kn1 * e1 + c1 - f1
+                    y2 = kn2 * e2 + c2 - f2
+                    cost = 0.5 * (q0 * y0 * y0 + q1 * y1 * y1 + q2 * y2 * y2)
+                    return _new(_Result, (self._kmin, _RELAXED, _KMIN3, False, t_base, cost, 0.0, "exact"))
+                # Events where an axis starts/stops moving with lam; slope of g between events.
+                ev: list[tuple[float, float]] = []
+                slope = _events(u0, s0, lo0, hi0, a0, ev) + _events(u1, s1, lo1, hi1, a1, ev)
+                slope += _events(u2, s2, lo2, hi2, a2, ev)
+                ev.sort()
+                lam_c = 0.0
+                g_c = g
+                lam = ev[-1][0] if ev else 0.0  # fallback (rounding): every axis at its final bound
+                for t, dw in ev:
+                    g_n = g_c + slope * (t - lam_c)
+                    if g_n >= 0.0:  # root inside [lam_c, t], where g is linear with this slope > 0
+                        lam = lam_c - g_c / slope
+                        if lam > t:  # guard against a slope that rounding left at ~1e-20 on a flat segment
+                            lam = t
+                        break
+                    g_c = g_n
+                    lam_c = t
+                    slope += dw
+                tank_active = True
+                w = u0 + lam * s0
+                if w > lo0:
+                    k0, t0 = (w, _NONE) if w < hi0 else (hi0, ht0)
+                else:
+                    k0, t0 = lo0, lt0
+                w = u1 + lam * s1
+                if w > lo1:
+                    k1, t1 = (w, _NONE) if w < hi1 else (hi1, ht1)
+                else:
+                    k1, t1 = lo1, lt1
+                w = u2 + lam * s2
+                if w > lo2:
+                    k2, t2 = (w, _NONE) if w < hi2 else (hi2, ht2)
+                else:
+                    k2, t2 = lo2, lt2
+            w0 = k0 * e0 + c0
+            w1 = k1 * e1 + c1
+            w2 = k2 * e2 + c2
 
-        y0 = k0 * e0 + c0 - f0
-        y1 = k1 * e1 + c1 - f1
-        y2 = k2 * e2 + c2 - f2
+        y0 = w0 - f0
+        y1 = w1 - f1
+        y2 = w2 - f2
         w0 = k0 - kn0
         w1 = k1 - kn1
         w2 = k2 - kn2
         cost = 0.5 * (q0 * y0 * y0 + q1 * y1 * y1 + q2 * y2 * y2 + r0 * w0 * w0 + r1 * w1 * w1 + r2 * w2 * w2)
         energy = t_base + (a0 * w0 + a1 * w1 + a2 * w2)
-        return _Result((k0, k1, k2), status, (t0, t1, t2), tank_active, energy, cost, lam, "exact")
+        return _new(_Result, ((k0, k1, k2), status, (t0, t1, t2), tank_active, energy, cost, lam, "exact"))
 
     def solve_horizon(self, e: Any, xd: Any, F_d: Any, k_prev: Any, T_prev: float, dt: float) -> HorizonResult:
         """N-step form (eq. 7): only N = 1 is supported by the exact solver.

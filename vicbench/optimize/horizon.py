@@ -20,8 +20,12 @@ Modelling choices (documented deviations from a literal reading):
   eq. (17) for N = 1 (the paper's own reason for eq. 16).
 * **Switches frozen at T_prev**: ``sigma = sigma(T_prev)`` over the window, and
   the port is taken open at every step (the problem is only solved when
-  ``T_prev > eps``; the constraints keep every ``T_i >= eps``, where the true
-  tank would close its port only at exactly ``eps``).
+  ``T_prev > eps``). The predicted energies equal those of the true tank
+  (:class:`~vicbench.optimize.tank.EnergyTank`) as long as the tank stays
+  strictly above ``eps`` and below ``T_max``; a step that ends exactly on the
+  floor closes the true port for the next step (eq. 12), after which the
+  window's later energies are predictions only. The first step, which a
+  receding-horizon controller applies, is always exact.
 * The tank rows are cumulative: row ``i`` depends on ``k_1..k_i``.
 * Depleted tank, force relaxation and infeasible tank rows follow the N = 1
   rules of :mod:`vicbench.optimize.problem` step by step; if any tank row is
@@ -103,7 +107,8 @@ class HorizonProblem:
 
     def force(self, k: Any) -> np.ndarray:
         """Model forces ``F_i(k_i)``, shape (N, 3) [N]."""
-        return self._k(k) * self.e + self.c
+        out: np.ndarray = self._k(k) * self.e + self.c
+        return out
 
     def cost(self, k: Any) -> float:
         """Total objective over the window."""
@@ -119,7 +124,8 @@ class HorizonProblem:
         if self.depleted:
             return self.T_base.copy()
         kk = self._k(k)
-        return self.T_base + np.cumsum(np.sum(self.a * (kk - np.array(self.params.k_min)), axis=1))
+        out: np.ndarray = self.T_base + np.cumsum(np.sum(self.a * (kk - np.array(self.params.k_min)), axis=1))
+        return out
 
     def classify(self, k: Any, *, rtol: float = 1e-7) -> tuple[tuple[ActiveBound, ActiveBound, ActiveBound], ...]:
         """Per step, per axis active bound at ``k`` (relative tolerance ``rtol``)."""
@@ -176,8 +182,6 @@ class HorizonProblem:
         ub = np.tile(np.array(p.k_max), n)
         rows: list[np.ndarray] = []
         rhs: list[float] = []
-        eq_rows: list[np.ndarray] = []
-        eq_rhs: list[float] = []
         for i in range(n):
             for j in range(3):
                 col = 3 * i + j
@@ -185,8 +189,7 @@ class HorizonProblem:
                 e_ij = float(self.e[i, j])
                 if box.force_infeasible:
                     if e_ij != 0.0:
-                        eq_rows.append(np.eye(nv)[col])
-                        eq_rhs.append(box.lo)
+                        lb[col] = ub[col] = box.lo
                     continue
                 c_ij = float(self.c[i, j])
                 for row, r in force_rows(e_ij, c_ij, p.F_max[j], p.k_min[j], p.k_max[j], col, nv, drop_redundant):
@@ -207,7 +210,7 @@ class HorizonProblem:
             rows.append(-coeff)
             rhs.append(float(self.T_base[i]) - p.eps - float(coeff @ kmin_flat))
         G, h = stack_rows(rows, rhs, nv)
-        A, b = stack_rows(eq_rows, eq_rhs, nv)
+        A, b = np.zeros((0, nv)), np.zeros(0)
         return QPMatrices(np.diag(P_diag), q, G, h, A, b, lb, ub, const, tuple(tank_rows))
 
 
@@ -275,4 +278,3 @@ def build_horizon_problem(
         depleted=depleted,
         tank_infeasible=tank_infeasible,
     )
-

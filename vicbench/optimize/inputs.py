@@ -37,7 +37,9 @@ def validate_vec3(name: str, value: Any, *, nonnegative: bool = False) -> Vec3:
     """
     try:
         arr = as_vector(name, value, 3)
-    except (TypeError, OverflowError) as exc:
+    except ConfigError:
+        raise
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ConfigError(f"{name}: expected 3 finite numbers, got {value!r}") from exc
     if nonnegative and bool(np.any(arr < 0.0)):
         raise ConfigError(f"{name}: every element must be >= 0.0, got {arr.tolist()}")

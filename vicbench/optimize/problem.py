@@ -38,7 +38,11 @@ Defined answers (shared by every solver)
    which zeroes the port term, so ``T_new = T_base >= T_prev > eps``: passivity
    is kept at the price of the force bound. Status ``infeasible_relaxed``.
    (Since ``T_prev > eps`` here, ``k = k_min`` always satisfies the tank row;
-   the row can only be infeasible when force bounds exclude ``k_min``.)
+   the row can only be infeasible when force bounds exclude ``k_min``. It is
+   in fact only reachable above the ceiling, ``sigma = 0``: a force bound that
+   pushes ``k_j`` above ``k_min`` needs ``|d_j xd_j| > F_max_j``, and the energy
+   the port then drains, ``dt |xd_j| (|d_j xd_j| - F_max_j - |e_j| k_min_j)``,
+   is less than the dissipation ``dt d_j xd_j^2`` stored in the same step.)
 
 Priority, highest first: stiffness bounds (always hold), tank floor, force
 bounds, objective.
@@ -116,8 +120,11 @@ class QPMatrices:
     Rows that do not depend on ``x`` (``e_j = 0`` force rows, tank row with
     ``e_j xd_j = 0`` on every axis) are left out: their feasibility is decided
     analytically (see the module docstring). ``tank_rows`` indexes the tank
-    rows of ``G`` (one per step; empty if left out). ``A x = b`` fixes the
-    variables of force-relaxed axes (empty otherwise).
+    rows of ``G`` (one per step; empty if left out). With ``drop_redundant``
+    (the default of the builders) rows that cannot bind anywhere in
+    ``[k_min, k_max]`` are left out too. Force-relaxed axes are fixed by
+    ``lb = ub``. The stiffness builders leave ``A x = b`` empty; it is
+    there for general use of the generic solver path.
     """
 
     P: np.ndarray
@@ -220,7 +227,8 @@ class StepProblem:
 
     def force(self, k: Any) -> np.ndarray:
         """Model interaction force ``F_ext(k) = k e + d xd`` [N]."""
-        return np.asarray(k, dtype=np.float64) * np.array(self.e) + np.array(self.c)
+        out: np.ndarray = np.asarray(k, dtype=np.float64) * np.array(self.e) + np.array(self.c)
+        return out
 
     def cost(self, k: Any) -> float:
         """Objective ``0.5 (||F_ext(k) - F_d||_Q^2 + ||k - k_min||_R^2)`` (direct form)."""
@@ -269,7 +277,7 @@ class StepProblem:
         )
 
     def matrices(self, *, drop_redundant: bool = True) -> QPMatrices:
-        """The QP for a generic solver, with force rows as ``G`` rows and relaxed axes fixed by ``A k = b``.
+        """The QP for a generic solver, with force rows as ``G`` rows and relaxed axes fixed by ``lb = ub``.
 
         With ``drop_redundant`` a force or tank row that cannot bind anywhere in
         ``[k_min, k_max]`` is left out (after row scaling its rhs can be ~1e5 times
@@ -284,14 +292,11 @@ class StepProblem:
         ub = np.array(p.k_max)
         rows: list[np.ndarray] = []
         rhs: list[float] = []
-        eq_rows: list[np.ndarray] = []
-        eq_rhs: list[float] = []
         for j in range(3):
             box = self.boxes[j]
             if box.force_infeasible:
                 if self.e[j] != 0.0:
-                    eq_rows.append(np.eye(3)[j])
-                    eq_rhs.append(box.lo)
+                    lb[j] = ub[j] = box.lo
                 continue
             for row, r in force_rows(self.e[j], self.c[j], p.F_max[j], p.k_min[j], p.k_max[j], j, 3, drop_redundant):
                 rows.append(row)
@@ -306,7 +311,7 @@ class StepProblem:
             rows.append(-a)
             rhs.append(self.T_base - p.eps - float(a @ np.array(p.k_min)))
         G, h = stack_rows(rows, rhs, 3)
-        A, b = stack_rows(eq_rows, eq_rhs, 3)
+        A, b = np.zeros((0, 3)), np.zeros(0)
         return QPMatrices(P, q, G, h, A, b, lb, ub, self.const, tank_rows)
 
 

@@ -2,11 +2,13 @@
 
 The same problem as the exact solver (built by :mod:`vicbench.optimize.problem`
 for N = 1 and :mod:`vicbench.optimize.horizon` for N >= 1) is given to a
-generic QP solver: force bounds and tank rows as ``G k <= h`` rows (scaled to
-unit max-abs coefficient), stiffness bounds as ``lb <= k <= ub``. The no-QP
-cases (depleted tank, infeasible tank row) and the force relaxation are decided
-analytically first, with the same rules as the exact solver, so both return the
-same defined answer.
+generic QP solver: force bounds and tank rows as ``G k <= h`` rows, stiffness
+bounds as ``lb <= k <= ub``, rescaled by :func:`precondition` (same problem,
+better numbers). The no-QP cases (depleted tank, infeasible tank row) and the
+force relaxation are decided analytically first, with the same rules as the
+exact solver, so both return the same defined answer. This path does not
+exploit the problem's structure, which is what makes it a reference; it is
+also the only one for horizons N > 1.
 
 Tolerances are pinned (:data:`DEFAULT_BACKEND_OPTIONS`): at default tolerances
 interior-point/ADMM backends are not exact on this QP (DESIGN.md sec. 5:
@@ -60,18 +62,23 @@ DEFAULT_BACKEND_OPTIONS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
                 "max_iter": 300,
             }
         ),
-        "osqp": MappingProxyType(
-            {"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True, "max_iter": 200000, "verbose": False}
+        "osqp": MappingProxyType({"eps_abs": 1e-10, "eps_rel": 1e-10, "polishing": True, "max_iter": 200000}),
+        "proxqp": MappingProxyType({"eps_abs": 1e-10, "eps_rel": 0.0}),
+        "piqp": MappingProxyType(
+            {"eps_abs": 1e-12, "eps_rel": 1e-14, "eps_duality_gap_abs": 1e-12, "eps_duality_gap_rel": 1e-14}
         ),
-        "proxqp": MappingProxyType({"eps_abs": 1e-12, "eps_rel": 0.0}),
-        "piqp": MappingProxyType({"eps_abs": 1e-12, "eps_rel": 1e-12}),
         "qpalm": MappingProxyType({"eps_abs": 1e-12, "eps_rel": 1e-12}),
-        "highs": MappingProxyType({}),
+        "highs": MappingProxyType({"log_to_console": False}),
         "daqp": MappingProxyType({}),
         "quadprog": MappingProxyType({}),
     }
 )
-"""Tolerances pinned per backend so that the reference agrees with the exact optimum (k to ~1e-6 relative)."""
+"""Tolerances pinned per backend. Measured agreement with the exact optimum, max |k - k_exact| on 3000
+realistic instances (``experiments/bench_qp.py``): quadprog, daqp ~5e-13 N/m (active-set: exact to
+rounding); qpalm ~2e-9 N/m (but ~0.1 % iteration-limit failures); clarabel ~3e-8 N/m (up to ~4e-7
+relative on degenerate instances); osqp ~7e-8 N/m; piqp ~7e-5 N/m; proxqp ~8e-3 N/m; highs ~5e-2 N/m.
+proxqp also reports primal infeasibility on ~1 % of feasible force-relaxed instances: do not use it as a
+reference."""
 
 INSTALL_HINT = (
     "install a backend with `pip install qpsolvers[open_source_solvers]` or its own package "
@@ -92,9 +99,11 @@ def installed_backends() -> list[str]:
 
 @dataclass(frozen=True, eq=False)
 class PreconditionedQP:
-    """A :class:`QPMatrices` in scaled variables ``y = (x - x0) / S`` with scaled rows and objective.
+    """A :class:`QPMatrices` with fixed variables substituted out, in scaled variables and rows.
 
-    ``x = x0 + S * y``; the multiplier of natural-unit inequality row ``i`` is
+    Free variables ``x[free] = x0[free] + S * y``, fixed ones ``x = x0``. ``G``
+    keeps the rows listed in ``g_rows`` (indices into the original ``G``); the
+    multiplier of original row ``g_rows[i]`` in natural units is
     ``obj_scale * z[i] / row_scale[i]``.
     """
 
@@ -108,8 +117,16 @@ class PreconditionedQP:
     ub: np.ndarray
     x0: np.ndarray
     S: np.ndarray
+    free: np.ndarray
+    g_rows: np.ndarray
     row_scale: np.ndarray
     obj_scale: float
+
+    def x_from(self, y: np.ndarray) -> np.ndarray:
+        """Map a solution ``y`` of the scaled problem back to ``x`` (natural units)."""
+        x = self.x0.copy()
+        x[self.free] += self.S * np.asarray(y, dtype=np.float64)
+        return x
 
 
 def _row_scale(M: np.ndarray) -> np.ndarray:
@@ -120,28 +137,41 @@ def _row_scale(M: np.ndarray) -> np.ndarray:
 
 
 def precondition(m: QPMatrices) -> PreconditionedQP:
-    """Scale a stiffness QP so that generic solvers reach ~1e-12 tolerances.
+    """Rewrite a stiffness QP so that generic solvers reach ~1e-12 tolerances. Same problem, better numbers:
 
-    Same problem, better numbers: variables ``y = (x - lb) / (ub - lb)`` in
-    ``[0, 1]`` (stiffness 200-1000 N/m otherwise meets tank-row coefficients
-    ``dt e xd ~ 1e-6``), every constraint row scaled to unit max-abs
-    coefficient and the objective divided by its largest coefficient. Without
-    this, Clarabel at 1e-12 tolerances stops with ``InsufficientProgress`` on a
-    few % of realistic instances, and at 1e-9 it is off by up to ~5e-3 N/m.
+    * variables with ``lb == ub`` (force-relaxed axes, or ``k_min == k_max``) are
+      substituted out, and rows left without a free variable are dropped (their
+      feasibility was decided analytically); a fixed variable kept next to an
+      equal pair of bounds is degenerate for interior-point and proximal solvers;
+    * free variables ``y = (x - lb) / (ub - lb)`` in ``[0, 1]`` (stiffness
+      200-1000 N/m otherwise meets tank-row coefficients ``dt e xd ~ 1e-6``);
+    * every constraint row scaled to unit max-abs coefficient;
+    * the objective divided by its smallest curvature ``min_j P'_jj`` (so every
+      axis has curvature >= 1: an axis whose unconstrained minimiser sits
+      exactly on a bound, e.g. ``e_j = 0``, is only resolved to about
+      ``sqrt(gap / curvature)`` by an interior-point method).
+
+    Without this, Clarabel at 1e-12 tolerances stops with ``InsufficientProgress``
+    on a few % of realistic instances, and at 1e-9 it is off by up to ~5e-3 N/m.
     """
     x0 = m.lb.astype(np.float64, copy=True)
-    S = m.ub - m.lb
-    S = np.where(S > 0.0, S, 1.0)
-    P = S[:, None] * m.P * S[None, :]
-    q = S * (m.q + m.P @ x0)
-    G = m.G * S[None, :]
+    free = m.ub > m.lb
+    S = (m.ub - m.lb)[free]
+    P = S[:, None] * m.P[np.ix_(free, free)] * S[None, :]
+    q = S * (m.q + m.P @ x0)[free]
+    G = m.G[:, free] * S[None, :]
     h = m.h - m.G @ x0
-    A = m.A * S[None, :]
+    A = m.A[:, free] * S[None, :]
     b = m.b - m.A @ x0
+    keep_g = np.flatnonzero(np.any(G != 0.0, axis=1))
+    keep_a = np.any(A != 0.0, axis=1)
+    G, h, A, b = G[keep_g], h[keep_g], A[keep_a], b[keep_a]
     rg = _row_scale(G)
     ra = _row_scale(A)
-    obj = float(max(np.max(np.abs(P)), np.max(np.abs(q)) if q.size else 0.0))
-    obj = obj if obj > 0.0 else 1.0
+    diag = np.diag(P)
+    obj = float(np.min(diag)) if diag.size else 1.0
+    obj = obj if obj > 0.0 and math.isfinite(obj) else 1.0
+    n = int(S.size)
     return PreconditionedQP(
         P / obj,
         q / obj,
@@ -149,10 +179,12 @@ def precondition(m: QPMatrices) -> PreconditionedQP:
         h / rg,
         A / ra[:, None],
         b / ra,
-        np.zeros_like(x0),
-        (m.ub - m.lb) / S,
+        np.zeros(n),
+        np.ones(n),
         x0,
         S,
+        free,
+        keep_g,
         rg,
         obj,
     )
@@ -214,6 +246,8 @@ class QpsolversSolver:
         import qpsolvers
 
         pc = precondition(m)
+        if pc.S.size == 0:  # every variable fixed: nothing left to optimise
+            return pc.x0.copy(), 0.0
         sparse = self.backend not in qpsolvers.dense_solvers
         mat = sps.csc_matrix if sparse else np.asarray
         has_g = pc.G.shape[0] > 0
@@ -234,12 +268,14 @@ class QpsolversSolver:
             return None
         if sol.x is None or not np.all(np.isfinite(sol.x)) or not (sol.found or self._almost_solved(sol)):
             return None
-        x = pc.x0 + pc.S * np.asarray(sol.x, dtype=np.float64)
+        x = pc.x_from(sol.x)
         lam = 0.0
         if m.tank_rows:
-            r = m.tank_rows[-1]
+            where = np.flatnonzero(pc.g_rows == m.tank_rows[-1])
             z = sol.z
-            lam = float(pc.obj_scale * z[r] / pc.row_scale[r]) if z is not None and len(z) > r else math.nan
+            if where.size:  # else the row was dropped (no free variable): its multiplier is 0
+                i = int(where[0])
+                lam = float(pc.obj_scale * z[i] / pc.row_scale[i]) if z is not None and len(z) > i else math.nan
         return x, lam
 
     def _almost_solved(self, sol: Any) -> bool:
