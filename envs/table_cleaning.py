@@ -254,14 +254,20 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         plant.set_table_lift(lift)
         plant.set_tcp_external_force(human)
 
-        out = loop.tick(x_d, TOOL_DOWN, k)
-        f_est = self.observer.update(plant.q, plant.qd, out.arm_torque, p.dt)
-        f_true = plant.contact_force()
-        pos = plant.tcp_position
-        vel = out.twist[:3]
-        e = out.position - x_d
+        # The tank integrates eq. (13) with the state the policy observed for this tick (e, xd before
+        # the step, damping from the previous stiffness), exactly the prediction the QP constrains.
+        e = self._pos - x_d
         d_prev = 2.0 * p.qp.damping_ratio * np.sqrt(self._k)
-        self.tank.step(k, e, vel, d_prev, p.dt)
+        self.tank.advance(k, e, self._vel, d_prev, p.dt)  # inputs are finite by construction
+        out = loop.tick(x_d, TOOL_DOWN, k)
+        qd = plant.qd
+        f_est = self.observer.update(plant.q, qd, out.arm_torque, p.dt)
+        f_true = plant.contact_force()  # the contact force that acted during this step
+        # TCP state after the step, from the model terms the observer just evaluated there
+        # (MuJoCo's site_xpos after mj_step still describes the state before the step).
+        at_new_state = self.observer.terms
+        pos = at_new_state.position.copy()
+        vel = at_new_state.jacobian[:3] @ qd
         self._k = k
 
         rec = self._rec

@@ -211,3 +211,14 @@ def test_damping_from_stiffness_is_eq16() -> None:
     np.testing.assert_allclose(damping_from_stiffness([200.0, 400.0, 1000.0]), 2 * 0.707 * np.sqrt([200, 400, 1000]))
     with pytest.raises(ConfigError):
         damping_from_stiffness([-1.0, 0.0, 0.0])
+
+
+def test_advance_equals_step_on_random_sequences():
+    """The unvalidated 1 kHz path does the same arithmetic as the validated one."""
+    rng = np.random.default_rng(3)
+    a, b = EnergyTank(), EnergyTank()
+    for _ in range(500):
+        k = rng.uniform(200, 1000, 3)
+        e, xd = rng.normal(0, 0.02, 3), rng.normal(0, 0.1, 3)
+        d = 2 * 0.707 * np.sqrt(rng.uniform(200, 1000, 3))
+        assert a.advance(k, e, xd, d, 1e-3) == b.step(k, e, xd, d, 1e-3).energy

@@ -120,10 +120,17 @@ def tank_power(
     vv = validate_vec3("xd", xd)
     dd = validate_vec3("d", d, nonnegative=True)
     km = validate_vec3("k_min", k_min)
-    diss = float(sigma) * (dd[0] * vv[0] * vv[0] + dd[1] * vv[1] * vv[1] + dd[2] * vv[2] * vv[2])
+    return _power(kk, ee, vv, dd, km, float(sigma), port_open, p)
+
+
+def _power(
+    kk: Any, ee: Any, vv: Any, dd: Any, km: Any, sigma: float, port_open: bool, port: TankPort
+) -> tuple[float, float]:
+    """The powers of :func:`tank_power` on already-validated 3-sequences."""
+    diss = sigma * (dd[0] * vv[0] * vv[0] + dd[1] * vv[1] * vv[1] + dd[2] * vv[2] * vv[2])
     if not port_open:
         return diss, 0.0
-    disp = ee if p is TankPort.CORRECTED else vv
+    disp = ee if port is TankPort.CORRECTED else vv
     pp = (kk[0] - km[0]) * disp[0] * vv[0] + (kk[1] - km[1]) * disp[1] * vv[1] + (kk[2] - km[2]) * disp[2] * vv[2]
     return diss, pp
 
@@ -277,6 +284,18 @@ class EnergyTank:
         power = diss + pp
         self._energy = t + dt_f * power
         return TankStep(self._energy, t, power, diss, pp, sigma, port_open)
+
+    def advance(self, k: Any, e: Any, xd: Any, d: Any, dt: float) -> float:
+        """:meth:`step` without input validation, for 1 kHz loops whose inputs are known finite.
+
+        ``k``, ``e``, ``xd``, ``d``: 3-sequences of finite floats (``d >= 0``), ``dt > 0``.
+        Returns the new energy [J]. Same arithmetic as :meth:`step`.
+        """
+        t = self._energy
+        sigma = 0.0 if t >= self._t_max else 1.0
+        diss, pp = _power(k, e, xd, d, self._k_min, sigma, t > self._eps, self._port)
+        self._energy = t + dt * (diss + pp)
+        return self._energy
 
     def run(self, k: Any, e: Any, xd: Any, d: Any, dt: Any) -> TankTrajectory:
         """Run the tank over a whole trajectory from the current energy and keep the final energy.

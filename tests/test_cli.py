@@ -1,0 +1,218 @@
+"""The ``vicbench`` command line, end to end on the fake env."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+from test_benchmark_fake_env import fake_env_ids
+
+import vicbench.learning
+import vicbench.teaching
+from vicbench.benchmark import read_episodes_csv, read_summary_csv
+from vicbench.cli import main
+
+FINITE = [
+    "force_rmse_z",
+    "force_mae_z",
+    "pos_rmse",
+    "peak_force",
+    "completed_fraction",
+    "wiped_fraction",
+    "stick_slip_x",
+    "tank_min",
+    "tank_final",
+    "mean_k_z",
+    "energy_exchanged",
+    "wall_s",
+    "ticks_per_s",
+]
+
+
+def _suite_file(tmp_path: Path, **extra) -> Path:
+    doc = {
+        "name": "cli-test",
+        "policies": ["HS", {"name": "OS", "params": {"solver": "exact"}}],
+        "conditions": ["nominal", "disturbed"],
+        "seeds": 1,
+        "env_ids": fake_env_ids(),
+        "env_kwargs": {"max_episode_seconds": 0.9},
+        **extra,
+    }
+    path = tmp_path / "suite.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def _one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("vicbench: error: "), err
+    assert "Traceback" not in err[0]
+    return err[0]
+
+
+def test_run_end_to_end_writes_tables_and_figures_and_prints_the_summary(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    code = main(["run", "--suite", str(_suite_file(tmp_path)), "--out", str(out), "--no-progress"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "| policy | condition | ok/n |" in captured.out and "| OS | disturbed | 1/1 |" in captured.out
+    for name in (
+        "episodes.csv",
+        "summary.csv",
+        "summary.md",
+        "config.json",
+        "figures/summary.png",
+        "figures/OS__nominal.png",
+        "figures/HS__disturbed.png",
+    ):
+        assert (out / name).is_file(), name
+    df = read_episodes_csv(out / "episodes.csv")
+    assert len(df) == 4 and (df["status"] == "ok").all()
+    for col in FINITE:
+        # A safety stop before the first full sliding window leaves stick_slip_x undefined (NaN).
+        rows = df[~df["safety_stop"].astype(bool)] if col == "stick_slip_x" else df
+        assert rows[col].map(math.isfinite).all(), col
+    summary = read_summary_csv(out / "summary.csv")
+    assert len(summary) == 4 and summary["force_rmse_z_mean"].map(math.isfinite).all()
+
+    # Re-render without rerunning: same tables, figures back.
+    before = (out / "summary.csv").read_text()
+    (out / "figures" / "OS__nominal.png").unlink()
+    (out / "summary.md").unlink()
+    assert main(["report", str(out)]) == 0
+    assert (out / "summary.csv").read_text() == before
+    assert (out / "figures" / "OS__nominal.png").is_file() and (out / "summary.md").is_file()
+    assert "| HS | nominal | 1/1 |" in capsys.readouterr().out
+
+
+def test_run_overrides_policies_conditions_seeds_and_env_kwargs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "run"
+    args = [
+        "run",
+        "--suite",
+        str(_suite_file(tmp_path)),
+        "--out",
+        str(out),
+        "--no-progress",
+        "--no-figures",
+        "--policies",
+        "OS,test_policies:ScaledPolicy",
+        "--conditions",
+        "nominal",
+        "--seeds",
+        "0,3",
+        "--env-kwarg",
+        "max_episode_seconds=0.3",
+        "--workers",
+        "1",
+    ]
+    assert main(args) == 0
+    df = read_episodes_csv(out / "episodes.csv")
+    assert sorted(set(df["policy"])) == ["OS", "ScaledPolicy"]
+    assert sorted(set(df["seed"])) == [0, 3] and set(df["condition"]) == {"nominal"}
+    assert (df["steps"] == 300).all()
+    assert not (out / "figures").exists()
+    assert "2 failed" not in capsys.readouterr().err
+
+
+def test_failed_episodes_give_exit_code_1_and_are_listed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "run"
+    args = [
+        "run",
+        "--suite",
+        str(_suite_file(tmp_path)),
+        "--out",
+        str(out),
+        "--no-progress",
+        "--no-figures",
+        "--policies",
+        "LS,test_benchmark_runner:NaNPolicy",
+        "--conditions",
+        "nominal",
+    ]
+    assert main(args) == 1
+    captured = capsys.readouterr()
+    assert "## Failed episodes" in captured.out and "1 failed" in captured.err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "--suite", "nosuch"], "no built-in suite 'nosuch'"),
+        (["run", "--policies", "XS", "--out", "{tmp}/r"], "unknown policy 'XS'"),
+        (["report", "{tmp}/empty"], "run directory not found"),
+        (["learn", "{tmp}/no_demos", "--out", "{tmp}/m.npz"], "demonstration directory not found"),
+        (["learn", "{tmp}", "--out", "{tmp}/m.npz", "--config", "{tmp}/fit.yaml"], "GMMFitConfig: unknown key(s)"),
+    ],
+)
+def test_errors_print_one_line_and_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    (tmp_path / "fit.yaml").write_text("n_components: 3\nwrong_key: 1\n")
+    code = main([a.replace("{tmp}", str(tmp_path)) for a in argv])
+    assert code == 2
+    assert message in _one_error_line(capsys)
+
+
+def test_suite_with_unknown_key_is_rejected_naming_the_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "--suite", str(_suite_file(tmp_path, seed=3)), "--out", str(tmp_path / "r")]) == 2
+    assert "unknown key 'seed'" in _one_error_line(capsys)
+
+
+def test_teach_forwards_its_arguments_or_explains_it_is_unavailable(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.delattr(vicbench.teaching, "teach_cli", raising=False)
+    assert main(["teach", "--demos", "3"]) == 2
+    assert "teach: not available" in _one_error_line(capsys)
+    got: list[list[str]] = []
+    monkeypatch.setattr(vicbench.teaching, "teach_cli", lambda argv: got.append(argv) or 0, raising=False)
+    assert main(["teach", "--help", "--demos", "3"]) == 0
+    assert got == [["--help", "--demos", "3"]]
+
+
+def test_learn_calls_the_learning_package_with_the_fit_config(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    calls = []
+
+    class _Report:
+        chosen_k, n_samples, fit_time_s = 7, 1234, 0.5
+
+    class _Result:
+        report = _Report()
+
+    def fake_learn(demos_dir, out_path, config):
+        calls.append((Path(demos_dir), Path(out_path), config))
+        return _Result()
+
+    monkeypatch.setattr(vicbench.learning, "learn_from_directory", fake_learn)
+    (tmp_path / "fit.yaml").write_text("k_min: 2\nk_max: 9\n")
+    args = [
+        "learn",
+        str(tmp_path),
+        "--out",
+        str(tmp_path / "m.npz"),
+        "--config",
+        str(tmp_path / "fit.yaml"),
+        "--n-components",
+        "7",
+    ]
+    assert main(args) == 0
+    ((demos, model, config),) = calls
+    assert demos == tmp_path and model == tmp_path / "m.npz"
+    assert (config.k_min, config.k_max, config.n_components) == (2, 9, 7)
+    assert "fitted K = 7" in capsys.readouterr().out
+
+
+def test_list_shows_policies_suites_and_metrics(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "LS, HS, OS" in out and "default" in out and "force_rmse_z [N]" in out

@@ -1,0 +1,157 @@
+"""Tables and figures of a run directory, (re)built from the saved episode files alone.
+
+:func:`write_report` is what ``vicbench report RUN_DIR`` runs and what the
+runner calls at the end of a sweep: nothing is re-simulated. Every output is
+written atomically.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from vicbench.benchmark.figures import episode_figure, summary_figure
+from vicbench.benchmark.store import StoredEpisode, finished_episode, stored_episodes
+from vicbench.benchmark.suite import SuiteConfig
+from vicbench.benchmark.tables import episodes_frame, summary_frame, summary_markdown, windows_frame
+from vicbench.benchmark.task import suite_tasks
+from vicbench.benchmark.versions import package_versions
+from vicbench.errors import ConfigError, DataFormatError
+from vicbench.io_atomic import atomic_write_bytes, atomic_write_text
+
+__all__ = ["CONFIG_FILE", "FIGURES_DIR", "Report", "read_config", "write_config", "write_report"]
+
+CONFIG_FILE: str = "config.json"
+FIGURES_DIR: str = "figures"
+
+
+@dataclass
+class Report:
+    """What :func:`write_report` wrote.
+
+    Attributes:
+        run_dir: the run directory.
+        episodes: the episodes table (validated).
+        summary: the summary table (validated).
+        markdown: content of ``summary.md``.
+        windows: the per disturbance window table (validated).
+        files: every file written.
+        missing: keys of suite episodes with no finished result.
+    """
+
+    run_dir: Path
+    episodes: pd.DataFrame
+    summary: pd.DataFrame
+    markdown: str
+    windows: pd.DataFrame
+    files: list[Path] = field(default_factory=list)
+    missing: list[str] = field(default_factory=list)
+
+
+def write_config(run_dir: str | Path, suite: SuiteConfig) -> Path:
+    """Write ``config.json``: the full suite, package versions and the time (UTC)."""
+    path = Path(run_dir) / CONFIG_FILE
+    doc = {
+        "format": "vicbench.run_config",
+        "version": 1,
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "suite": suite.to_dict(),
+        "resolved_env_ids": suite.resolved_env_ids,
+        "versions": package_versions(),
+    }
+    atomic_write_text(path, json.dumps(doc, indent=2) + "\n")
+    return path
+
+
+def read_config(run_dir: str | Path) -> SuiteConfig | None:
+    """The suite of ``config.json`` (``None`` if the file does not exist)."""
+    path = Path(run_dir) / CONFIG_FILE
+    if not path.is_file():
+        return None
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        return SuiteConfig.from_dict(doc["suite"], source=str(path))
+    except (OSError, ValueError, KeyError, TypeError, ConfigError) as exc:
+        raise DataFormatError(f"{path}: not a readable run config ({exc})") from exc
+
+
+def _collect(run_dir: Path, suite: SuiteConfig | None) -> tuple[list[StoredEpisode], list[str]]:
+    if suite is None:
+        return stored_episodes(run_dir), []
+    found, missing = [], []
+    for task in suite_tasks(suite):
+        stored = finished_episode(run_dir, task)
+        if stored is None:
+            missing.append(task.key)
+        else:
+            found.append(stored)
+    return found, missing
+
+
+def write_report(run_dir: str | Path, *, suite: SuiteConfig | None = None, figures: bool | None = None) -> Report:
+    """Write ``episodes.csv``, ``summary.csv``, ``summary.md``, ``windows.csv``, ``figures/*.png`` from ``episodes/``.
+
+    Args:
+        run_dir: the run directory.
+        suite: the suite whose episodes to tabulate, in its order; default the
+            one of ``config.json``, or every stored episode if there is none.
+        figures: render figures (default the suite's ``figures`` flag, True without a suite).
+
+    Raises:
+        DataFormatError: no finished episode, or a malformed ``config.json``.
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise DataFormatError(f"{run_dir}: run directory not found")
+    suite = suite if suite is not None else read_config(run_dir)
+    stored, missing = _collect(run_dir, suite)
+    if not stored:
+        raise DataFormatError(f"{run_dir}: no finished episode found under episodes/")
+    episodes = episodes_frame(s.row for s in stored)
+    policies = [p.label for p in suite.policies] if suite else None
+    conditions = list(suite.conditions) if suite else None
+    summary = summary_frame(episodes, policies=policies, conditions=conditions)
+    title = f"Benchmark summary: {suite.name}" if suite else "Benchmark summary"
+    markdown = summary_markdown(summary, title=title, episodes=episodes)
+    if missing:
+        markdown += "\n## Missing episodes\n\n" + "\n".join(f"- {k}" for k in missing) + "\n"
+    windows = windows_frame((s.row, s.windows) for s in stored)
+    files = [run_dir / "episodes.csv", run_dir / "summary.csv", run_dir / "summary.md", run_dir / "windows.csv"]
+    atomic_write_text(files[0], episodes.to_csv(index=False))
+    atomic_write_text(files[1], summary.to_csv(index=False))
+    atomic_write_text(files[2], markdown)
+    atomic_write_text(files[3], windows.to_csv(index=False))
+    if figures if figures is not None else (suite.figures if suite else True):
+        files += _write_figures(run_dir, stored, summary, policies, conditions, title)
+    return Report(run_dir, episodes, summary, markdown, windows, files, missing)
+
+
+def _write_figures(
+    run_dir: Path,
+    stored: list[StoredEpisode],
+    summary: pd.DataFrame,
+    policies: list[str] | None,
+    conditions: list[str] | None,
+    title: str,
+) -> list[Path]:
+    out: list[Path] = []
+    fig_dir = run_dir / FIGURES_DIR
+    first: dict[tuple[str, str], StoredEpisode] = {}
+    for s in stored:
+        if s.row["status"] == "ok" and s.record_path is not None:
+            first.setdefault((str(s.row["policy"]), str(s.row["condition"])), s)
+    for (policy, condition), s in first.items():
+        record = s.load_record()
+        if record is None:
+            continue
+        path = fig_dir / f"{policy}__{condition}.png"
+        atomic_write_bytes(path, episode_figure(record, f"{policy} - {condition} (seed {s.row['seed']})"))
+        out.append(path)
+    path = fig_dir / "summary.png"
+    atomic_write_bytes(path, summary_figure(summary, policies=policies, conditions=conditions, title=title))
+    out.append(path)
+    return out

@@ -1,0 +1,329 @@
+"""The benchmark suite: which policies, conditions and seeds to run, loaded from YAML.
+
+A suite file (``configs/suites/default.yaml``)::
+
+    name: default
+    policies:                    # names, import paths or {name, params, label}
+      - LS
+      - HS
+      - name: OS
+        params: {solver: exact}
+    conditions: [nominal, disturbed]
+    seeds: 3                     # 0, 1, 2; or an explicit list [0, 7, 42]
+    env_kwargs: {}               # passed to gym.make for every condition
+    condition_kwargs: {}         # per condition, merged over env_kwargs
+    env_ids: {}                  # condition -> env id, merged over DEFAULT_ENV_IDS
+    workers: 1
+
+Every mapping rejects unknown keys with a :class:`~vicbench.errors.ConfigError`
+naming the key and the valid ones.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from vicbench.errors import ConfigError
+from vicbench.policies import policy_label
+
+__all__ = [
+    "DEFAULT_ENV_IDS",
+    "START_METHODS",
+    "PolicySpec",
+    "SuiteConfig",
+    "builtin_suite_path",
+    "builtin_suites",
+    "load_suite",
+]
+
+DEFAULT_ENV_IDS: dict[str, str] = {
+    "nominal": "vicbench/TableCleaning-v0",
+    "disturbed": "vicbench/TableCleaningDisturbed-v0",
+}
+"""Condition name -> Gymnasium env id; a suite's ``env_ids`` adds or overrides entries."""
+
+START_METHODS: tuple[str, ...] = ("spawn", "forkserver")
+"""Multiprocessing start methods accepted for ``workers > 1`` (no ``fork``: unsafe with threads and MuJoCo)."""
+
+_LABEL_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+
+
+def _check_keys(where: str, values: Mapping[str, Any], known: Sequence[str]) -> None:
+    unknown = [k for k in values if k not in known]
+    if unknown:
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(known)}")
+
+
+def _json_mapping(where: str, value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"{where}: expected a mapping, got {type(value).__name__} {value!r}")
+    out = copy.deepcopy(dict(value))
+    for k in out:
+        if not isinstance(k, str):
+            raise ConfigError(f"{where}: keys must be strings, got {k!r}")
+    try:
+        json.dumps(out, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(
+            f"{where}: values must be JSON-compatible (numbers, strings, lists, mappings): {exc}"
+        ) from exc
+    return out
+
+
+def _check_label(where: str, label: str) -> str:
+    if not isinstance(label, str) or not _LABEL_RE.match(label) or "__" in label:
+        raise ConfigError(
+            f"{where}: {label!r} is not a valid label (letters, digits and _ . + -, starting with a letter or "
+            "digit, no '__')"
+        )
+    return label
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """One policy of the suite.
+
+    Attributes:
+        name: built-in name, import path ``pkg.mod:Class`` or entry-point name.
+        params: keyword arguments of the policy factory (JSON-compatible).
+        label: name used in tables, figures and file names; default the name
+            (the class name for an import path).
+    """
+
+    name: str
+    params: dict[str, Any] = field(default_factory=dict)
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise ConfigError(f"policies: name must be a non-empty string, got {self.name!r}")
+        object.__setattr__(self, "params", _json_mapping(f"policies[{self.name}].params", self.params))
+        label = self.label or policy_label(self.name)
+        object.__setattr__(self, "label", _check_label(f"policies[{self.name}].label", label))
+
+    @classmethod
+    def from_value(cls, value: Any) -> PolicySpec:
+        """From a name string or a mapping ``{name, params, label}``."""
+        if isinstance(value, str):
+            return cls(value)
+        if isinstance(value, Mapping):
+            _check_keys("policies[]", value, ("name", "params", "label"))
+            if "name" not in value:
+                raise ConfigError(f"policies[]: missing key 'name' in {dict(value)!r}")
+            return cls(value["name"], value.get("params") or {}, value.get("label") or "")
+        raise ConfigError(f"policies[]: expected a name or a mapping, got {type(value).__name__} {value!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form accepted by :meth:`from_value`."""
+        return {"name": self.name, "params": copy.deepcopy(self.params), "label": self.label}
+
+
+def _seeds(value: Any) -> tuple[int, ...]:
+    if isinstance(value, bool):
+        raise ConfigError(f"seeds: expected an integer N >= 1 or a list of integers, got {value!r}")
+    if isinstance(value, int):
+        if value < 1:
+            raise ConfigError(f"seeds: N = {value} must be >= 1")
+        return tuple(range(value))
+    if isinstance(value, Sequence) and not isinstance(value, str):
+        seeds = tuple(value)
+        if not seeds:
+            raise ConfigError("seeds: the list is empty")
+        for s in seeds:
+            if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+                raise ConfigError(f"seeds: every seed must be an integer >= 0, got {s!r}")
+        if len(set(seeds)) != len(seeds):
+            raise ConfigError(f"seeds: duplicate seeds in {list(seeds)}")
+        return seeds
+    raise ConfigError(f"seeds: expected an integer N >= 1 or a list of integers, got {value!r}")
+
+
+def _positive_int(name: str, value: Any, *, optional: bool = False) -> int | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"{name}: expected an integer >= 1, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class SuiteConfig:
+    """A benchmark suite: policies x conditions x seeds, and how to run them.
+
+    Attributes:
+        name: suite name (shown in reports).
+        description: free text.
+        policies: the policies, labels unique.
+        conditions: condition names, each a key of :attr:`resolved_env_ids`.
+        seeds: episode seeds (``env.reset(seed=...)`` and ``policy.reset(seed=...)``).
+        env_kwargs: ``gym.make`` keyword arguments for every condition
+            (e.g. ``max_episode_seconds``, ``decision_every``).
+        condition_kwargs: per condition, keyword arguments merged over ``env_kwargs``.
+        env_ids: condition -> env id, merged over :data:`DEFAULT_ENV_IDS`
+            (``"module:Namespace/Id-v0"`` imports ``module`` first, as ``gym.make`` does).
+        workers: local worker processes (1 = in-process).
+        start_method: multiprocessing start method for ``workers > 1``, one of :data:`START_METHODS`.
+        max_decisions: safety cap on decisions per episode (``None``: until the env ends it).
+        figures: render the figures after the run.
+    """
+
+    name: str = "suite"
+    description: str = ""
+    policies: tuple[PolicySpec, ...] = (PolicySpec("LS"), PolicySpec("HS"), PolicySpec("OS"))
+    conditions: tuple[str, ...] = ("nominal", "disturbed")
+    seeds: tuple[int, ...] = (0, 1, 2)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    condition_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    env_ids: dict[str, str] = field(default_factory=dict)
+    workers: int = 1
+    start_method: str = "spawn"
+    max_decisions: int | None = None
+    figures: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ConfigError(f"name: expected a non-empty string, got {self.name!r}")
+        if not isinstance(self.description, str):
+            raise ConfigError(f"description: expected a string, got {self.description!r}")
+        policies = tuple(p if isinstance(p, PolicySpec) else PolicySpec.from_value(p) for p in self.policies)
+        if not policies:
+            raise ConfigError("policies: the list is empty")
+        labels = [p.label for p in policies]
+        dup = sorted({lab for lab in labels if labels.count(lab) > 1})
+        if dup:
+            raise ConfigError(f"policies: duplicate label(s) {dup}; give each entry a distinct 'label'")
+        object.__setattr__(self, "policies", policies)
+        env_ids = _json_mapping("env_ids", self.env_ids)
+        for cond, env_id in env_ids.items():
+            _check_label(f"env_ids[{cond}]", cond)
+            if not isinstance(env_id, str) or not env_id:
+                raise ConfigError(f"env_ids[{cond}]: expected an env id string, got {env_id!r}")
+        object.__setattr__(self, "env_ids", env_ids)
+        known = self.resolved_env_ids
+        if isinstance(self.conditions, str) or not isinstance(self.conditions, Sequence):
+            raise ConfigError(f"conditions: expected a list of condition names, got {self.conditions!r}")
+        conditions = tuple(self.conditions)
+        if not conditions:
+            raise ConfigError("conditions: the list is empty")
+        for c in conditions:
+            if c not in known:
+                raise ConfigError(f"conditions: unknown condition {c!r}; known: {', '.join(known)} (add it to env_ids)")
+        if len(set(conditions)) != len(conditions):
+            raise ConfigError(f"conditions: duplicate conditions in {list(conditions)}")
+        object.__setattr__(self, "conditions", conditions)
+        object.__setattr__(self, "seeds", _seeds(list(self.seeds) if isinstance(self.seeds, tuple) else self.seeds))
+        object.__setattr__(self, "env_kwargs", _json_mapping("env_kwargs", self.env_kwargs))
+        ck = _json_mapping("condition_kwargs", self.condition_kwargs)
+        for cond, kw in ck.items():
+            if cond not in known:
+                raise ConfigError(f"condition_kwargs: unknown condition {cond!r}; known: {', '.join(known)}")
+            ck[cond] = _json_mapping(f"condition_kwargs[{cond}]", kw)
+        object.__setattr__(self, "condition_kwargs", ck)
+        _positive_int("workers", self.workers)
+        if self.start_method not in START_METHODS:
+            raise ConfigError(f"start_method: {self.start_method!r} is not one of {', '.join(START_METHODS)}")
+        _positive_int("max_decisions", self.max_decisions, optional=True)
+        if not isinstance(self.figures, bool):
+            raise ConfigError(f"figures: expected true or false, got {self.figures!r}")
+
+    @property
+    def resolved_env_ids(self) -> dict[str, str]:
+        """:data:`DEFAULT_ENV_IDS` updated with :attr:`env_ids`."""
+        return {**DEFAULT_ENV_IDS, **self.env_ids}
+
+    def env_id(self, condition: str) -> str:
+        """Env id of ``condition``."""
+        return self.resolved_env_ids[condition]
+
+    def kwargs_for(self, condition: str) -> dict[str, Any]:
+        """``gym.make`` keyword arguments of ``condition`` (a fresh dict)."""
+        return {**copy.deepcopy(self.env_kwargs), **copy.deepcopy(self.condition_kwargs.get(condition, {}))}
+
+    def policy(self, label: str) -> PolicySpec:
+        """The policy with ``label``."""
+        for p in self.policies:
+            if p.label == label:
+                return p
+        raise ConfigError(f"policy: no policy labelled {label!r}; labels: {', '.join(p.label for p in self.policies)}")
+
+    def replace(self, **changes: Any) -> SuiteConfig:
+        """A copy with fields replaced (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON/YAML-able form accepted by :meth:`from_dict`."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "policies": [p.to_dict() for p in self.policies],
+            "conditions": list(self.conditions),
+            "seeds": list(self.seeds),
+            "env_kwargs": copy.deepcopy(self.env_kwargs),
+            "condition_kwargs": copy.deepcopy(self.condition_kwargs),
+            "env_ids": dict(self.env_ids),
+            "workers": self.workers,
+            "start_method": self.start_method,
+            "max_decisions": self.max_decisions,
+            "figures": self.figures,
+        }
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any], *, source: str = "suite") -> SuiteConfig:
+        """Build from a mapping (e.g. parsed YAML); unknown keys raise :class:`ConfigError` naming them."""
+        if not isinstance(values, Mapping):
+            raise ConfigError(f"{source}: expected a mapping at the top level, got {type(values).__name__}")
+        known = [f.name for f in dataclasses.fields(cls)]
+        _check_keys(source, values, known)
+        kw = dict(values)
+        try:
+            if "policies" in kw:
+                pol = kw["policies"]
+                if isinstance(pol, str) or not isinstance(pol, Sequence):
+                    raise ConfigError(f"policies: expected a list, got {pol!r}")
+                kw["policies"] = tuple(PolicySpec.from_value(p) for p in pol)
+            if "conditions" in kw and isinstance(kw["conditions"], list):
+                kw["conditions"] = tuple(kw["conditions"])
+            return cls(**kw)
+        except ConfigError as exc:
+            raise ConfigError(f"{source}: {exc}") from None
+
+
+def builtin_suites() -> dict[str, Path]:
+    """Suites shipped with the package (``vicbench/configs/suites/*.yaml``), by name."""
+    from importlib.resources import files
+
+    root = Path(str(files("vicbench.configs"))) / "suites"
+    return {p.stem: p for p in sorted(root.glob("*.yaml"))}
+
+
+def builtin_suite_path(name: str) -> Path:
+    """Path of the shipped suite ``name``."""
+    suites = builtin_suites()
+    if name not in suites:
+        raise ConfigError(f"suite: no built-in suite {name!r}; built-ins: {', '.join(suites) or '(none)'}")
+    return suites[name]
+
+
+def load_suite(path_or_name: str | Path) -> SuiteConfig:
+    """Load a suite from a YAML file, or a built-in suite by name (``"default"``, ``"smoke"``)."""
+    path = Path(path_or_name)
+    if not path.exists() and isinstance(path_or_name, str) and path.suffix == "" and "/" not in path_or_name:
+        path = builtin_suite_path(path_or_name)
+    if not path.is_file():
+        raise ConfigError(f"suite: file {str(path)!r} not found (built-ins: {', '.join(builtin_suites())})")
+    try:
+        values = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"suite {str(path)!r}: not valid YAML ({exc})") from exc
+    return SuiteConfig.from_dict(values or {}, source=str(path))

@@ -1,0 +1,135 @@
+"""Result tables: the episodes table, the per policy x condition summary and its markdown rendering."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from vicbench.benchmark.schema import (
+    EPISODE_COLUMNS,
+    STAT_PREFIX,
+    SUMMARY_ID_COLUMNS,
+    WINDOW_COLUMNS,
+    summary_metric_names,
+    validate_episodes_table,
+    validate_summary_table,
+    validate_windows_table,
+)
+
+__all__ = ["SUMMARY_MD_METRICS", "episodes_frame", "summary_frame", "summary_markdown", "windows_frame"]
+
+SUMMARY_MD_METRICS: tuple[str, ...] = (
+    "force_rmse_z",
+    "force_bias_z",
+    "pos_rmse",
+    "peak_force",
+    "safety_stop",
+    "completed_fraction",
+    "wiped_fraction",
+    "stick_slip_x",
+    "tank_min",
+    "mean_k_x",
+    "mean_k_z",
+)
+"""Metrics shown in ``summary.md`` (``summary.csv`` has all of them)."""
+
+
+def episodes_frame(rows: Iterable[dict[str, Any]]) -> pd.DataFrame:
+    """The validated episodes table of ``rows`` (declared columns first, then sorted ``stat_*``)."""
+    rows = list(rows)
+    stats = sorted({k for r in rows for k in r if k.startswith(STAT_PREFIX)})
+    columns = [c.name for c in EPISODE_COLUMNS] + stats
+    df = pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
+    return validate_episodes_table(df)
+
+
+def windows_frame(episodes: Iterable[tuple[dict[str, Any], Sequence[dict[str, Any]]]]) -> pd.DataFrame:
+    """The validated windows table from ``(row, windows)`` pairs (rows that are not ok are skipped)."""
+    out = []
+    for row, windows in episodes:
+        if row.get("status") != "ok":
+            continue
+        for i, w in enumerate(windows):
+            values = {c.name: w.get(c.name) for c in WINDOW_COLUMNS}
+            values.update(policy=row["policy"], condition=row["condition"], seed=row["seed"], window=i)
+            out.append({k: (math.nan if v is None and k not in ("name",) else v) for k, v in values.items()})
+    return validate_windows_table(pd.DataFrame(out, columns=[c.name for c in WINDOW_COLUMNS]))
+
+
+def summary_frame(
+    episodes: pd.DataFrame, *, policies: Sequence[str] | None = None, conditions: Sequence[str] | None = None
+) -> pd.DataFrame:
+    """Mean and sample std (ddof = 1) over the ok episodes of each policy x condition.
+
+    Booleans average to rates. Groups are ordered by ``policies`` and
+    ``conditions`` (default: order of first appearance).
+    """
+    pols = list(policies) if policies is not None else list(dict.fromkeys(episodes["policy"]))
+    conds = list(conditions) if conditions is not None else list(dict.fromkeys(episodes["condition"]))
+    metrics = list(summary_metric_names()) + sorted(c for c in episodes.columns if str(c).startswith(STAT_PREFIX))
+    out = []
+    for p in pols:
+        for c in conds:
+            g = episodes[(episodes["policy"] == p) & (episodes["condition"] == c)]
+            if g.empty:
+                continue
+            ok = g[g["status"] == "ok"]
+            row: dict[str, Any] = {
+                "policy": p,
+                "condition": c,
+                "episodes": len(g),
+                "ok": len(ok),
+                "failed": len(g) - len(ok),
+            }
+            for m in metrics:
+                vals = ok[m].astype("Float64").to_numpy(dtype=np.float64, na_value=np.nan)
+                vals = vals[np.isfinite(vals)]
+                row[f"{m}_mean"] = float(np.mean(vals)) if vals.size else math.nan
+                row[f"{m}_std"] = float(np.std(vals, ddof=1)) if vals.size > 1 else math.nan
+            out.append(row)
+    columns = [c.name for c in SUMMARY_ID_COLUMNS] + [f"{m}_{s}" for m in metrics for s in ("mean", "std")]
+    return validate_summary_table(pd.DataFrame(out, columns=columns))
+
+
+def _fmt(mean: float, std: float) -> str:
+    if not math.isfinite(mean):
+        return "–"
+    if not math.isfinite(std):
+        return f"{mean:.4g}"
+    return f"{mean:.4g} ± {std:.2g}"
+
+
+def summary_markdown(
+    summary: pd.DataFrame,
+    *,
+    title: str = "Benchmark summary",
+    metrics: Sequence[str] = SUMMARY_MD_METRICS,
+    episodes: pd.DataFrame | None = None,
+) -> str:
+    """Markdown: a table of ``mean ± std`` per policy x condition, and the failed episodes if any."""
+    header = ["policy", "condition", "ok/n", *metrics]
+    lines = [f"# {title}", "", "Mean ± sample std over seeds (successful episodes only).", ""]
+    lines.append("| " + " | ".join(header) + " |")
+    lines.append("|" + "|".join("---" for _ in header) + "|")
+    for _, r in summary.iterrows():
+        cells = [str(r["policy"]), str(r["condition"]), f"{int(r['ok'])}/{int(r['episodes'])}"]
+        cells += [_fmt(float(r[f"{m}_mean"]), float(r[f"{m}_std"])) for m in metrics]
+        lines.append("| " + " | ".join(cells) + " |")
+    if episodes is not None:
+        failed = episodes[episodes["status"] != "ok"]
+        if not failed.empty:
+            lines += [
+                "",
+                "## Failed episodes",
+                "",
+                "| policy | condition | seed | status | error |",
+                "|---|---|---|---|---|",
+            ]
+            for _, r in failed.iterrows():
+                err = str(r["error"]).replace("|", "\\|")
+                lines.append(f"| {r['policy']} | {r['condition']} | {r['seed']} | {r['status']} | {err} |")
+    return "\n".join(lines) + "\n"

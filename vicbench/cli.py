@@ -1,0 +1,232 @@
+"""The ``vicbench`` command line: ``run``, ``report``, ``learn``, ``teach``, ``list``.
+
+::
+
+    vicbench run [--suite FILE|NAME] [--policies LS,HS,OS,pkg.mod:Cls] [--conditions nominal,disturbed]
+                 [--seeds N|0,4,7] [--workers N] [--out DIR] [--env-kwarg KEY=VALUE ...]
+                 [--env-id CONDITION=ENV_ID ...] [--retry-failed] [--no-figures] [--no-progress]
+    vicbench report RUN_DIR [--no-figures]
+    vicbench learn DEMOS_DIR --out MODEL.npz [--config FIT.yaml] [--n-components K]
+    vicbench teach [ARGS ...]          (forwarded to vicbench.teaching.teach_cli)
+    vicbench list                      (policies, suites, conditions, metrics)
+
+Exit codes: 0 success; 1 some episodes failed (``run``); 2 a usage or
+:class:`~vicbench.errors.VicbenchError` error (one line on stderr, no
+traceback); 130 interrupted (a ``run`` resumes when rerun with the same ``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import importlib
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from vicbench import __version__
+from vicbench.errors import ConfigError, VicbenchError
+
+__all__ = ["build_parser", "main"]
+
+
+def _csv_list(text: str) -> list[str]:
+    items = [s.strip() for s in text.split(",") if s.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list, got {text!r}")
+    return items
+
+
+def _seeds(text: str) -> int | list[int]:
+    try:
+        if "," in text:
+            return [int(s) for s in text.split(",") if s.strip()]
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N or a comma-separated list of seeds, got {text!r}") from None
+
+
+def _key_value(text: str) -> tuple[str, Any]:
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key.strip(), yaml.safe_load(value)
+    except yaml.YAMLError:
+        return key.strip(), value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``vicbench`` (exposed for tests and documentation)."""
+    parser = argparse.ArgumentParser(prog="vicbench", description="Variable impedance control benchmark (MOCA).")
+    parser.add_argument("--version", action="version", version=f"vicbench {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run a benchmark suite (resumes an interrupted run in the same --out)")
+    run.add_argument("--suite", default="default", help="suite YAML file or built-in suite name (default: default)")
+    run.add_argument("--policies", type=_csv_list, help="comma-separated policy names/import paths (overrides suite)")
+    run.add_argument("--conditions", type=_csv_list, help="comma-separated condition names (overrides suite)")
+    run.add_argument("--seeds", type=_seeds, help="N (seeds 0..N-1) or a comma-separated list (overrides suite)")
+    run.add_argument("--workers", type=int, help="worker processes (1 = in-process; overrides suite)")
+    run.add_argument("--out", type=Path, help="run directory (default: runs/<timestamp>)")
+    run.add_argument(
+        "--env-kwarg",
+        action="append",
+        type=_key_value,
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra gym.make keyword argument for every condition (YAML value), repeatable",
+    )
+    run.add_argument(
+        "--env-id",
+        action="append",
+        type=_key_value,
+        default=[],
+        metavar="CONDITION=ENV_ID",
+        help="map a condition to an env id, repeatable",
+    )
+    run.add_argument("--retry-failed", action="store_true", help="rerun failed episodes found in --out")
+    run.add_argument("--no-figures", action="store_true", help="skip the figures")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_run)
+
+    rep = sub.add_parser("report", help="re-render tables and figures of a run directory from its episode files")
+    rep.add_argument("run_dir", type=Path, metavar="RUN_DIR")
+    rep.add_argument("--no-figures", action="store_true", help="skip the figures")
+    rep.set_defaults(func=_cmd_report)
+
+    learn = sub.add_parser("learn", help="fit the GMM/GMR reference model from a directory of demonstrations")
+    learn.add_argument("demos_dir", type=Path, metavar="DEMOS_DIR")
+    learn.add_argument("--out", type=Path, required=True, metavar="MODEL.npz", help="model file to write")
+    learn.add_argument("--config", type=Path, metavar="FIT.yaml", help="GMMFitConfig fields as YAML")
+    learn.add_argument("--n-components", type=int, metavar="K", help="fixed number of components (no BIC search)")
+    learn.set_defaults(func=_cmd_learn)
+
+    teach = sub.add_parser("teach", help="record demonstrations with the simulated teacher", add_help=False)
+    teach.add_argument("argv", nargs=argparse.REMAINDER, help="arguments forwarded to vicbench.teaching.teach_cli")
+    teach.set_defaults(func=_cmd_teach)
+
+    lst = sub.add_parser("list", help="list policies, suites, conditions and metrics")
+    lst.set_defaults(func=_cmd_list)
+    return parser
+
+
+def _suite_from_args(args: argparse.Namespace) -> Any:
+    from vicbench.benchmark import PolicySpec, load_suite
+
+    suite = load_suite(args.suite)
+    changes: dict[str, Any] = {}
+    if args.env_id:
+        changes["env_ids"] = {**suite.env_ids, **{str(k): str(v) for k, v in args.env_id}}
+    if args.policies:
+        by_label = {p.label: p for p in suite.policies}
+        by_name = {p.name: p for p in suite.policies}
+        changes["policies"] = tuple(by_label.get(n) or by_name.get(n) or PolicySpec(n) for n in args.policies)
+    if args.conditions:
+        changes["conditions"] = tuple(args.conditions)
+    if args.seeds is not None:
+        changes["seeds"] = args.seeds
+    if args.workers is not None:
+        changes["workers"] = args.workers
+    if args.env_kwarg:
+        changes["env_kwargs"] = {**suite.env_kwargs, **dict(args.env_kwarg)}
+    if args.no_figures:
+        changes["figures"] = False
+    return suite.replace(**changes) if changes else suite
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from vicbench.benchmark import run_suite
+
+    suite = _suite_from_args(args)
+    out = args.out or Path("runs") / _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    try:
+        result = run_suite(suite, out, progress=not args.no_progress, retry_failed=args.retry_failed)
+    except KeyboardInterrupt:
+        print(f"vicbench: interrupted; finished episodes are saved, rerun with --out {out} to resume", file=sys.stderr)
+        return 130
+    assert result.report is not None
+    print(result.report.markdown, end="")
+    print(
+        f"vicbench: {len(result.ran)} episode(s) run, {len(result.skipped)} resumed, "
+        f"{len(result.failed)} failed; results in {out}",
+        file=sys.stderr,
+    )
+    return 1 if result.failed else 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from vicbench.benchmark import write_report
+
+    report = write_report(args.run_dir, figures=False if args.no_figures else None)
+    print(report.markdown, end="")
+    return 0
+
+
+def _cmd_learn(args: argparse.Namespace) -> int:
+    from vicbench.learning import GMMFitConfig, learn_from_directory
+
+    values: dict[str, Any] = {}
+    if args.config is not None:
+        try:
+            loaded = yaml.safe_load(Path(args.config).read_text(encoding="utf-8")) or {}
+        except (OSError, yaml.YAMLError) as exc:
+            raise ConfigError(f"--config: cannot read {str(args.config)!r} ({exc})") from exc
+        if not isinstance(loaded, dict):
+            raise ConfigError(f"--config: expected a mapping of GMMFitConfig fields in {str(args.config)!r}")
+        values.update(loaded)
+    if args.n_components is not None:
+        values["n_components"] = args.n_components
+    config = GMMFitConfig.from_dict(values)
+    result = learn_from_directory(args.demos_dir, args.out, config)
+    rep = result.report
+    print(f"vicbench: fitted K = {rep.chosen_k} on {rep.n_samples} samples in {rep.fit_time_s:.1f} s -> {args.out}")
+    return 0
+
+
+def _cmd_teach(args: argparse.Namespace) -> int:
+    try:
+        teaching = importlib.import_module("vicbench.teaching")
+        teach_cli = teaching.teach_cli
+    except (ImportError, AttributeError) as exc:
+        raise VicbenchError(f"teach: not available in this installation (vicbench.teaching.teach_cli: {exc})") from exc
+    code = teach_cli(list(args.argv))
+    return int(code) if isinstance(code, int) else 0
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from vicbench.benchmark import DEFAULT_ENV_IDS, builtin_suites
+    from vicbench.metrics import METRICS
+    from vicbench.policies import available_policies
+
+    print("policies:   " + ", ".join(available_policies()) + "  (or pkg.module:ClassName)")
+    print("suites:     " + ", ".join(builtin_suites()))
+    print("conditions: " + ", ".join(f"{c} -> {e}" for c, e in DEFAULT_ENV_IDS.items()))
+    print("metrics:    " + ", ".join(f"{m.name} [{m.unit}]" for m in METRICS))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``vicbench`` console script; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    if argv[:1] == ["teach"]:
+        # Forward everything verbatim (argparse would swallow options such as --help).
+        args = argparse.Namespace(func=_cmd_teach, argv=argv[1:])
+    else:
+        args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except VicbenchError as exc:
+        print(f"vicbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("vicbench: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,89 @@
+"""OS: the paper's optimised stiffness, the QP of eq. (17) with the energy-tank constraint, per decision.
+
+The action is a pure function of the observation (GMR's reference is already
+in it): with ``e = obs["pos_error"]``, ``xd = obs["vel"]``,
+``F_d = obs["ref_force"]``, ``k_prev = obs["stiffness_prev"]``,
+``T_prev = obs["tank_energy"][0]`` and ``dt = env.unwrapped.control_dt``,
+
+.. math::
+
+    k = \\arg\\min_{k_{min} \\le k \\le k_{max}} \\tfrac12 \\|F_{ext}(k) - F_d\\|_Q^2 + \\tfrac12 \\|k - k_{min}\\|_R^2
+    \\quad \\text{s.t.} \\quad |F_{ext}(k)| \\le F_{max}, \\; T_{prev} + dt\\, \\dot T(k) \\ge \\varepsilon
+
+solved by :func:`vicbench.optimize.make_solver` (``"exact"`` by default,
+``"qpsolvers"`` / ``"qpsolvers:<backend>"`` as the reference) with the
+parameters of ``env.unwrapped.params.qp``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from vicbench.errors import ConfigError
+from vicbench.optimize import SolveStatus, StiffnessQPParams, StiffnessQPResult, make_solver
+from vicbench.policies.env_access import control_dt, qp_params
+from vicbench.policies.protocol import Observation, StiffnessPolicyBase
+
+__all__ = ["OptimalStiffness"]
+
+
+class OptimalStiffness(StiffnessPolicyBase):
+    """OS: stiffness from the N = 1 stiffness QP with the tank constraint.
+
+    Args:
+        env: the environment; supplies ``params.qp`` and ``control_dt``.
+        solver: solver registry name (``"exact"``, ``"qpsolvers"``, ``"qpsolvers:<backend>"``).
+        solver_options: keyword options of the solver factory.
+        **qp_overrides: fields of :class:`~vicbench.optimize.StiffnessQPParams`
+            replacing the environment's values (ablations, e.g. ``Q=1000``).
+    """
+
+    name = "OS"
+
+    def __init__(
+        self,
+        env: Any,
+        *,
+        solver: str = "exact",
+        solver_options: Mapping[str, Any] | None = None,
+        **qp_overrides: Any,
+    ) -> None:
+        params = qp_params(env)
+        if qp_overrides:
+            known = {f.name for f in dataclasses.fields(StiffnessQPParams)}
+            unknown = sorted(set(qp_overrides) - known)
+            if unknown:
+                raise ConfigError(
+                    f"OS: unknown parameter(s) {unknown}; expected solver, solver_options or {sorted(known)}"
+                )
+            params = dataclasses.replace(params, **qp_overrides)
+        self.params: StiffnessQPParams = params
+        self.dt: float = control_dt(env)
+        self.solver = make_solver(solver, params, **dict(solver_options or {}))
+        self.last_result: StiffnessQPResult | None = None
+        self._counts = {"decisions": 0, "tank_active": 0, "tank_depleted": 0, "infeasible": 0}
+
+    def reset(self, seed: int | None = None) -> None:
+        """Clear the per-episode counters (the action itself keeps no state)."""
+        self.last_result = None
+        self._counts = dict.fromkeys(self._counts, 0)
+
+    def act(self, obs: Observation) -> np.ndarray:
+        """Solve the QP for this observation and return ``k`` [N/m], shape (3,)."""
+        tank = float(np.asarray(obs["tank_energy"], dtype=np.float64).reshape(-1)[0])
+        res = self.solver.solve(obs["pos_error"], obs["vel"], obs["ref_force"], obs["stiffness_prev"], tank, self.dt)
+        self.last_result = res
+        c = self._counts
+        c["decisions"] += 1
+        c["tank_active"] += bool(res.tank_active)
+        c["tank_depleted"] += res.status == SolveStatus.TANK_DEPLETED
+        c["infeasible"] += res.status == SolveStatus.INFEASIBLE_RELAXED
+        return np.array(res.k, dtype=np.float64)
+
+    def episode_stats(self) -> dict[str, Any]:
+        """Decisions, and how many had the tank row active, the tank depleted, or an infeasible (relaxed) QP."""
+        return dict(self._counts)

@@ -1,0 +1,187 @@
+"""Finding and building policies by name: built-ins, import paths and entry points.
+
+A policy name resolves, in this order, to a factory ``factory(env, **params)``:
+
+1. a built-in: ``"LS"``, ``"HS"``, ``"OS"``, ``"constant"`` (:data:`BUILTIN_POLICIES`);
+2. an import path ``"pkg.mod:Attr"`` (``Attr`` may be dotted) or a file path
+   ``"path/to/file.py:Attr"``;
+3. an entry point named so in the group :data:`ENTRY_POINT_GROUP`
+   (``vicbench.policies``) of an installed distribution, e.g. in its
+   ``pyproject.toml``::
+
+       [project.entry-points."vicbench.policies"]
+       MyPolicy = "mypkg.policies:MyPolicy"
+
+Anything else raises :class:`~vicbench.errors.ConfigError` listing the
+built-ins and the entry points found.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.metadata
+import importlib.util
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, cast
+
+from vicbench.errors import ConfigError
+from vicbench.policies.constant import ConstantStiffness, HighStiffness, LowStiffness
+from vicbench.policies.optimal import OptimalStiffness
+from vicbench.policies.policy_error import PolicyError
+from vicbench.policies.protocol import StiffnessPolicy
+
+__all__ = [
+    "BUILTIN_POLICIES",
+    "ENTRY_POINT_GROUP",
+    "PolicyFactory",
+    "available_policies",
+    "entry_point_policies",
+    "make_policy",
+    "policy_label",
+    "resolve_policy",
+]
+
+PolicyFactory = Callable[..., StiffnessPolicy]
+"""``factory(env, **params) -> StiffnessPolicy`` (a policy class or a function)."""
+
+BUILTIN_POLICIES: dict[str, PolicyFactory] = {
+    "LS": LowStiffness,
+    "HS": HighStiffness,
+    "OS": OptimalStiffness,
+    "constant": ConstantStiffness,
+}
+"""Built-in policies by name."""
+
+ENTRY_POINT_GROUP: str = "vicbench.policies"
+"""Entry-point group scanned for plug-in policies."""
+
+
+def entry_point_policies() -> dict[str, importlib.metadata.EntryPoint]:
+    """Entry points of the group :data:`ENTRY_POINT_GROUP`, by name (first one wins on duplicates)."""
+    found: dict[str, importlib.metadata.EntryPoint] = {}
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP):
+        found.setdefault(ep.name, ep)
+    return found
+
+
+def available_policies() -> list[str]:
+    """Built-in names followed by the entry-point names (sorted); import paths are accepted too."""
+    eps = sorted(n for n in entry_point_policies() if n not in BUILTIN_POLICIES)
+    return [*BUILTIN_POLICIES, *eps]
+
+
+def _is_import_path(name: str) -> bool:
+    module, sep, attr = name.rpartition(":")
+    return bool(sep and module and attr)
+
+
+def _load_module(name: str, module: str) -> Any:
+    if module.endswith(".py") or "/" in module or "\\" in module:
+        path = Path(module).expanduser().resolve()
+        if not path.is_file():
+            raise ConfigError(f"policy {name!r}: file {str(path)!r} not found")
+        mod_name = "vicbench_policy_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
+        if mod_name in sys.modules:
+            return sys.modules[mod_name]
+        spec = importlib.util.spec_from_file_location(mod_name, path)
+        if spec is None or spec.loader is None:
+            raise ConfigError(f"policy {name!r}: cannot load {str(path)!r} as a Python module")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[mod_name] = mod
+        try:
+            spec.loader.exec_module(mod)
+        except Exception as exc:
+            del sys.modules[mod_name]
+            raise ConfigError(f"policy {name!r}: importing {str(path)!r} failed ({type(exc).__name__}: {exc})") from exc
+        return mod
+    try:
+        return importlib.import_module(module)
+    except Exception as exc:
+        raise ConfigError(f"policy {name!r}: cannot import module {module!r} ({type(exc).__name__}: {exc})") from exc
+
+
+def _from_import_path(name: str) -> PolicyFactory:
+    module, _, attr = name.rpartition(":")
+    obj: Any = _load_module(name, module)
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise ConfigError(f"policy {name!r}: module {module!r} has no attribute {attr!r}") from None
+    if not callable(obj):
+        raise ConfigError(f"policy {name!r}: {attr!r} is not callable (expected a class or factory(env, **params))")
+    return cast(PolicyFactory, obj)
+
+
+def _unknown(name: object) -> ConfigError:
+    builtins = ", ".join(repr(n) for n in BUILTIN_POLICIES)
+    eps = ", ".join(repr(n) for n in sorted(entry_point_policies())) or "(none)"
+    return ConfigError(
+        f"policy: unknown policy {name!r}; built-ins: {builtins}; entry points ({ENTRY_POINT_GROUP}): {eps}; "
+        "or an import path 'pkg.module:ClassName' / 'path/to/file.py:ClassName'"
+    )
+
+
+def resolve_policy(name: str) -> PolicyFactory:
+    """The factory named by ``name`` (built-in, import path or entry point), without building it.
+
+    Raises:
+        ConfigError: unknown name (listing built-ins and entry points), or an
+            import path that cannot be imported.
+    """
+    if not isinstance(name, str) or not name:
+        raise _unknown(name)
+    if name in BUILTIN_POLICIES:
+        return BUILTIN_POLICIES[name]
+    if _is_import_path(name):
+        return _from_import_path(name)
+    ep = entry_point_policies().get(name)
+    if ep is None:
+        raise _unknown(name)
+    try:
+        obj = ep.load()
+    except Exception as exc:
+        raise ConfigError(
+            f"policy {name!r}: loading entry point {ep.value!r} failed ({type(exc).__name__}: {exc})"
+        ) from exc
+    if not callable(obj):
+        raise ConfigError(f"policy {name!r}: entry point {ep.value!r} is not callable")
+    return cast(PolicyFactory, obj)
+
+
+def make_policy(name_or_path: str, env: Any, **params: Any) -> StiffnessPolicy:
+    """Build the policy ``name_or_path`` for ``env`` as ``factory(env, **params)``.
+
+    Raises:
+        ConfigError: unknown name, bad import path, or bad parameters of a
+            built-in policy.
+        PolicyError: a plug-in factory raised or built an object without
+            ``reset`` and ``act`` methods.
+    """
+    factory = resolve_policy(name_or_path)
+    builtin = name_or_path in BUILTIN_POLICIES
+    try:
+        policy = factory(env, **params)
+    except ConfigError:
+        raise
+    except TypeError as exc:
+        if builtin:
+            raise ConfigError(f"policy {name_or_path!r}: bad parameters {sorted(params)} ({exc})") from exc
+        raise PolicyError(f"policy {name_or_path!r}: construction failed (TypeError: {exc})") from exc
+    except Exception as exc:
+        raise PolicyError(f"policy {name_or_path!r}: construction failed ({type(exc).__name__}: {exc})") from exc
+    if not (callable(getattr(policy, "act", None)) and callable(getattr(policy, "reset", None))):
+        raise PolicyError(
+            f"policy {name_or_path!r}: built a {type(policy).__name__} without callable reset(seed) and act(obs)"
+        )
+    return policy
+
+
+def policy_label(name: str) -> str:
+    """Default display label of a policy name: built-in/entry-point names as is, the attribute of an import path."""
+    if _is_import_path(name):
+        return name.rpartition(":")[2].rpartition(".")[2]
+    return name
