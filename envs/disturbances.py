@@ -20,8 +20,10 @@ feels it through the contact.
 
 from __future__ import annotations
 
+import importlib.resources
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
@@ -269,16 +271,31 @@ def disturbance_from_mapping(mapping: dict[str, Any]) -> DisturbanceSpec:
     return from_mapping(DISTURBANCE_TYPES[kind], body, f"disturbance[{kind}]")
 
 
+def load_disturbances(path: str | Path) -> tuple[DisturbanceSpec, ...]:
+    """Read a disturbance program from YAML: ``disturbances: [{type: ..., ...}, ...]``."""
+    from vicbench.config_loading import load_yaml
+
+    data = load_yaml(path)
+    if not isinstance(data, dict) or not isinstance(data.get("disturbances"), list):
+        raise ConfigError(f"{path}: expected a mapping with a 'disturbances' list")
+    return tuple(disturbance_from_mapping(item) for item in data["disturbances"])
+
+
+def paper_yaml_path() -> Path:
+    """The shipped YAML of the paper's program (``envs/disturbances_paper.yaml``)."""
+    return Path(str(importlib.resources.files("vicbench.envs") / "disturbances_paper.yaml"))
+
+
 def paper_disturbances(n_strokes: int = 6) -> tuple[DisturbanceSpec, ...]:
     """The six disturbances of Fig. 6, in the paper's order, with its measured parameter spans as ranges."""
     last_return = 2 * (n_strokes - 1) - 1
     return (
         TableLift(
-            name="1_slow_lift", phase=0, delay=0.3, amplitude=0.124, speed=0.044,
+            name="1_slow_lift", phase=0, delay=1.5, amplitude=0.124, speed=0.044,
             amplitude_range=(0.120, 0.128), speed_range=(0.040, 0.047),
         ),
         TableLift(
-            name="2_fast_lift", phase=2, delay=0.8, amplitude=0.130, speed=0.121,
+            name="2_fast_lift", phase=2, delay=1.0, amplitude=0.130, speed=0.121,
             amplitude_range=(0.116, 0.144), speed_range=(0.116, 0.126),
         ),
         TableShake(
@@ -290,5 +307,5 @@ def paper_disturbances(n_strokes: int = 6) -> tuple[DisturbanceSpec, ...]:
             amplitude_range=(0.042, 0.044), frequency_range=(2.00, 2.24),
         ),
         HumanStop(name="5_human_stop_stroke", phase=8, delay=2.0, duration=1.5, duration_range=(1.0, 2.0)),
-        HumanStop(name="6_human_stop_free", phase=last_return, delay=0.4, duration=1.0, duration_range=(0.8, 1.2)),
+        HumanStop(name="6_human_stop_free", phase=last_return, delay=0.6, duration=1.0, duration_range=(0.8, 1.2)),
     )  # fmt: skip

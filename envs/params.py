@@ -60,6 +60,9 @@ class TableCleaningParams:
         wipe_force: minimum normal force (N) that counts as wiping.
         observer_gain: bandwidth of the momentum observer, 1/s.
         randomize_disturbances: draw disturbance parameters from their ranges at reset.
+        table_height_jitter: the table's height varies by up to +- this (m) between episodes (seeded).
+        friction_jitter: the sponge's friction varies by up to +- this fraction between episodes (seeded).
+        torque_noise: standard deviation of the joint torque sensors feeding the force observer, N m.
         reward: reward weights.
     """
 
@@ -75,6 +78,9 @@ class TableCleaningParams:
     wipe_force: float = 5.0
     observer_gain: float = 100.0
     randomize_disturbances: bool = False
+    table_height_jitter: float = 0.003
+    friction_jitter: float = 0.05
+    torque_noise: float = 0.02
     reward: RewardWeights = field(default_factory=RewardWeights)
 
     def __post_init__(self) -> None:
@@ -94,6 +100,9 @@ class TableCleaningParams:
             )
         check_range("TableCleaningParams.wipe_force", self.wipe_force, 0.0, 100.0)
         check_range("TableCleaningParams.observer_gain", self.observer_gain, 1.0, 1e4)
+        check_range("TableCleaningParams.table_height_jitter", self.table_height_jitter, 0.0, 0.05)
+        check_range("TableCleaningParams.friction_jitter", self.friction_jitter, 0.0, 0.5)
+        check_range("TableCleaningParams.torque_noise", self.torque_noise, 0.0, 5.0)
         if abs(self.controller.dt - self.scene.timestep) > 1e-12:
             raise ConfigError(
                 f"TableCleaningParams.controller.dt: {self.controller.dt} must equal "

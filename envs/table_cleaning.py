@@ -28,7 +28,13 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from vicbench.envs.disturbances import DisturbanceSpec, Scheduled, disturbance_from_mapping, paper_disturbances
+from vicbench.envs.disturbances import (
+    DisturbanceSpec,
+    Scheduled,
+    disturbance_from_mapping,
+    load_disturbances,
+    paper_disturbances,
+)
 from vicbench.envs.params import TableCleaningParams, resolve_params
 from vicbench.envs.reference import Reference, load_reference
 
@@ -57,8 +63,10 @@ CONDITIONS = ("nominal", "disturbed")
 
 
 def _disturbance_program(
-    condition: str, disturbances: Sequence[DisturbanceSpec | dict[str, Any]] | None, n_strokes: int
+    condition: str, disturbances: Sequence[DisturbanceSpec | dict[str, Any]] | str | Path | None, n_strokes: int
 ) -> tuple[DisturbanceSpec, ...]:
+    if isinstance(disturbances, (str, Path)):
+        return load_disturbances(disturbances)
     if disturbances is not None:
         out = []
         for d in disturbances:
@@ -78,7 +86,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self,
         condition: str = "nominal",
         reference: str | Path | None = None,
-        disturbances: Sequence[DisturbanceSpec | dict[str, Any]] | None = None,
+        disturbances: Sequence[DisturbanceSpec | dict[str, Any]] | str | Path | None = None,
         params: TableCleaningParams | str | Path | dict[str, Any] | None = None,
         decision_every: int | None = None,
         max_episode_seconds: float | None = None,
@@ -181,7 +189,12 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         rng = self.np_random if p.randomize_disturbances else None
         windows = list(self.reference.windows)
         self._scheduled: list[Scheduled] = [spec.schedule(windows, rng) for spec in self.disturbance_specs]
-        self.loop.reset(arm_q=self._start_q)
+        # Episode-to-episode variation of the nominal conditions (seeded).
+        r = self.np_random
+        self._table_offset = float(r.uniform(-1.0, 1.0)) * p.table_height_jitter
+        friction_scale = 1.0 + float(r.uniform(-1.0, 1.0)) * p.friction_jitter
+        self._noise_rng = np.random.default_rng(r.integers(2**63))
+        self.loop.reset(arm_q=self._start_q, friction_scale=friction_scale, table_offset=self._table_offset)
         plant = self.loop.plant
         self.observer.reset(plant.q, plant.qd)
         self.tank.reset()
@@ -251,7 +264,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 human += f
             if active < 0 and d.active(t):
                 active = idx
-        plant.set_table_lift(lift)
+        plant.set_table_lift(self._table_offset + lift)
         plant.set_tcp_external_force(human)
 
         # The tank integrates eq. (13) with the state the policy observed for this tick (e, xd before
@@ -261,7 +274,10 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.tank.advance(k, e, self._vel, d_prev, p.dt)  # inputs are finite by construction
         out = loop.tick(x_d, TOOL_DOWN, k)
         qd = plant.qd
-        f_est = self.observer.update(plant.q, qd, out.arm_torque, p.dt)
+        tau_measured = out.arm_torque
+        if p.torque_noise > 0.0:  # joint torque sensors
+            tau_measured = tau_measured + self._noise_rng.normal(0.0, p.torque_noise, 7)
+        f_est = self.observer.update(plant.q, qd, tau_measured, p.dt)
         f_true = plant.contact_force()  # the contact force that acted during this step
         # TCP state after the step, from the model terms the observer just evaluated there
         # (MuJoCo's site_xpos after mj_step still describes the state before the step).
@@ -286,7 +302,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         rec["in_contact"][i] = plant.in_contact()
         rec["disturbance"][i] = active
         rec["human_force"][i] = human
-        rec["table_lift"][i] = plant.table_height - p.scene.table_height
+        rec["table_lift"][i] = plant.table_height - p.scene.table_height - self._table_offset
         rec["torque_saturated"][i] = bool(out.saturated.any())
 
         self._tick = i + 1
@@ -372,6 +388,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 "vicbench": vicbench.__version__,
                 "decision_every": p.decision_every,
                 "clipped_actions": self._clipped_actions,
+                "table_offset": getattr(self, "_table_offset", 0.0),
+                "friction_scale": self.loop.plant.friction_scale,
                 "phase_windows": [list(w) for w in self.reference.windows],
             },
         )

@@ -239,3 +239,25 @@ def test_dm_env_conformance():
     result = unittest.TextTestRunner(verbosity=0).run(suite)
     assert result.wasSuccessful(), result.failures + result.errors
     assert result.testsRun >= 4
+
+
+def test_shipped_yaml_templates_equal_the_defaults():
+    import importlib.resources
+
+    from vicbench.config_loading import from_mapping, load_yaml
+    from vicbench.envs.disturbances import load_disturbances, paper_yaml_path
+    from vicbench.envs.params import TableCleaningParams
+
+    path = importlib.resources.files("vicbench.configs") / "env_paper.yaml"
+    assert from_mapping(TableCleaningParams, load_yaml(str(path))) == TableCleaningParams()
+    assert load_disturbances(paper_yaml_path()) == paper_disturbances()
+    env = make("nominal", disturbances=str(paper_yaml_path()))
+    assert env.unwrapped.disturbance_specs == paper_disturbances()
+
+
+def test_seeds_vary_the_nominal_conditions():
+    a = run(make(), [400, 400, 400], seed=1, n=300)[0]
+    b = run(make(), [400, 400, 400], seed=2, n=300)[0]
+    assert not np.array_equal(a.force_est, b.force_est)
+    assert abs(a.meta["table_offset"] - b.meta["table_offset"]) > 0
+    assert max(abs(a.meta["table_offset"]), abs(b.meta["table_offset"])) <= 0.003

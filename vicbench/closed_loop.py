@@ -39,9 +39,11 @@ class ClosedLoop:
         arm_q: np.ndarray | None = None,
         base_pose: np.ndarray | None = None,
         mode: MotionMode = MotionMode.MANIPULATION,
+        friction_scale: float = 1.0,
+        table_offset: float = 0.0,
     ) -> None:
         """Robot at rest in ``arm_q`` on ``base_pose``; controller reset (q0 = q)."""
-        self.plant.reset(arm_q, base_pose)
+        self.plant.reset(arm_q, base_pose, friction_scale, table_offset)
         self.controller.reset(self.plant.q, mode)
         self.last = None
 

@@ -11,5 +11,10 @@ policies:
 conditions: [nominal, disturbed]
 seeds: 3
 env_kwargs: {}
-workers: 1
 figures: true
+# Seeds vary the nominal conditions (table height, friction, sensor noise) and, when disturbed,
+# the disturbances within the paper's measured spans.
+condition_kwargs:
+  disturbed:
+    params: {randomize_disturbances: true}
+workers: 2

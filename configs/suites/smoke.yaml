@@ -12,5 +12,10 @@ seeds: 1
 env_kwargs:
   max_episode_seconds: 5.0
   decision_every: 10
-workers: 1
 figures: true
+# Seeds vary the nominal conditions (table height, friction, sensor noise) and, when disturbed,
+# the disturbances within the paper's measured spans.
+condition_kwargs:
+  disturbed:
+    params: {randomize_disturbances: true}
+workers: 2

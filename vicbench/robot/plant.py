@@ -50,18 +50,31 @@ class MocaPlant:
             raise RuntimeError("the contact-force readout assumes elliptic friction cones")
         self._vel_buf = np.zeros(6)
         self.friction = self.params.sponge.mu_static
+        self.friction_scale = 1.0
         self.reset()
 
     # -- episode -------------------------------------------------------------
-    def reset(self, arm_q: np.ndarray | None = None, base_pose: np.ndarray | None = None) -> None:
-        """Put the robot at rest in ``arm_q`` (7,) on ``base_pose`` (x, y, yaw), table at nominal height."""
+    def reset(
+        self,
+        arm_q: np.ndarray | None = None,
+        base_pose: np.ndarray | None = None,
+        friction_scale: float = 1.0,
+        table_offset: float = 0.0,
+    ) -> None:
+        """Robot at rest in ``arm_q`` (7,) on ``base_pose`` (x, y, yaw); table ``table_offset`` m above nominal.
+
+        ``friction_scale`` multiplies the sponge's friction law for this episode (surface variation).
+        """
+        self.friction_scale = float(friction_scale)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[3:10] = self.params.arm_init if arm_q is None else arm_q
         if base_pose is not None:
             d.qpos[0:3] = base_pose
         d.ctrl[:] = 0.0
-        self.friction = self.params.sponge.mu_static
+        d.qpos[self._table_qadr] = table_offset
+        d.ctrl[self._table_act] = table_offset
+        self.friction = self.params.sponge.mu_static * self.friction_scale
         m.pair_friction[self._pair, 0:2] = self.friction
         mujoco.mj_forward(m, d)
 
@@ -146,6 +159,7 @@ class MocaPlant:
             slip = math.hypot(self._vel_buf[3], self._vel_buf[4])
             c = self.params.sponge
             mu = c.mu_kinetic + (c.mu_static - c.mu_kinetic) * math.exp(-((slip / c.stribeck_velocity) ** 2))
+            mu *= self.friction_scale
             self.friction = mu
             m.pair_friction[self._pair, 0] = mu
             m.pair_friction[self._pair, 1] = mu
