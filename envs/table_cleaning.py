@@ -28,6 +28,10 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
+import vicbench
+from vicbench.closed_loop import ClosedLoop
+from vicbench.control.momentum_observer import MomentumObserver
 from vicbench.envs.disturbances import (
     DisturbanceSpec,
     Scheduled,
@@ -37,10 +41,6 @@ from vicbench.envs.disturbances import (
 )
 from vicbench.envs.params import TableCleaningParams, resolve_params
 from vicbench.envs.reference import Reference, load_reference
-
-import vicbench
-from vicbench.closed_loop import ClosedLoop
-from vicbench.control.momentum_observer import MomentumObserver
 from vicbench.episode_record import EpisodeRecord
 from vicbench.errors import ConfigError
 from vicbench.optimize import EnergyTank

@@ -6,10 +6,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from vicbench.envs.disturbances import HumanStop, TableLift, TableShake, paper_disturbances
-from vicbench.envs.table_cleaning import OBS_KEYS_1, OBS_KEYS_3
 
 import vicbench
+from vicbench.envs.disturbances import HumanStop, TableLift, TableShake, paper_disturbances
+from vicbench.envs.table_cleaning import OBS_KEYS_1, OBS_KEYS_3
 from vicbench.errors import ConfigError
 
 SHORT = 3.0  # seconds of task per test episode
@@ -225,6 +225,7 @@ def test_dm_env_conformance():
     import unittest
 
     from dm_env import test_utils
+
     from vicbench.envs.dm_env_adapter import make_dm_env
 
     class Conformance(test_utils.EnvironmentTestMixin, unittest.TestCase):

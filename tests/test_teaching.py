@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from vicbench.envs.reference import default_reference_path
 
 from vicbench.closed_loop import ClosedLoop
 from vicbench.control.modes import MotionMode
 from vicbench.control.momentum_observer import MomentumObserver
+from vicbench.envs.reference import default_reference_path
 from vicbench.errors import ConfigError
 from vicbench.learning import AdmittanceLevel, learn_from_directory, load_model
 from vicbench.task import CleaningTask

@@ -73,4 +73,3 @@ class MomentumObserver:
             raise np.linalg.LinAlgError(f"momentum observer: arm Jacobian is singular (LAPACK info={info})")
         self.wrench = wrench
         return wrench[:3].copy()
-
