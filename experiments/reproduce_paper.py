@@ -1,0 +1,261 @@
+"""Regenerate the paper's nominal and disturbed experiments and judge each of its findings.
+
+Runs (resumably, into ``--run-dir``) the default suite (LS, HS, OS x nominal,
+disturbed x 3 seeds) and a "human" condition with only disturbances 5 and 6
+(the paper's Fig. 6 (c2) shows them for HS separately, because HS stops at the
+first table lift). Then, for each finding of DESIGN.md sec. 8, computes the
+numbers that decide it from the saved episode records and writes
+``experiments/REPORT.md`` (and figures into the run directory). Nothing is
+tuned here: the simulation's defaults are what the library ships.
+
+    python experiments/reproduce_paper.py [--run-dir runs/paper] [--seeds 3] [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+import vicbench
+from vicbench.benchmark import load_suite, run_suite, stored_episodes
+from vicbench.envs.disturbances import paper_disturbances
+from vicbench.episode_record import EpisodeRecord
+from vicbench.io_atomic import atomic_write_text
+
+HERE = Path(__file__).resolve().parent
+
+
+def _records(run_dir: Path) -> dict[tuple[str, str], list[EpisodeRecord]]:
+    out: dict[tuple[str, str], list[EpisodeRecord]] = {}
+    for ep in stored_episodes(run_dir):
+        record = ep.load_record()
+        if record is not None:
+            out.setdefault((str(ep.row["policy"]), str(ep.row["condition"])), []).append(record)
+    return out
+
+
+def _contact(r: EpisodeRecord) -> np.ndarray:
+    return r.phase % 2 == 0
+
+
+def _undisturbed_contact(r: EpisodeRecord) -> np.ndarray:
+    return _contact(r) & (r.disturbance < 0) & (r.ref_force[:, 2] > 5.0)
+
+
+def _mean(values: list[float]) -> float:
+    return float(np.mean(values)) if values else float("nan")
+
+
+def _fmt(x: float, unit: str = "") -> str:
+    return f"{x:.3g}{(' ' + unit) if unit else ''}"
+
+
+def _window_mask(r: EpisodeRecord, name_prefix: str) -> np.ndarray:
+    for i, w in enumerate(r.disturbance_windows):
+        if str(w.get("name", "")).startswith(name_prefix):
+            return r.disturbance == i
+    return np.zeros(r.steps, dtype=bool)
+
+
+def evaluate(recs: dict[tuple[str, str], list[EpisodeRecord]]) -> list[dict[str, str]]:
+    """Each finding: statement, measured numbers, verdict, note."""
+    get: Callable[[str, str], list[EpisodeRecord]] = lambda p, c: recs.get((p, c), [])  # noqa: E731
+    rows: list[dict[str, str]] = []
+
+    def add(section: str, claim: str, measured: str, ok: bool | None, note: str = "") -> None:
+        verdict = "n/a" if ok is None else ("reproduced" if ok else "not reproduced")
+        rows.append({"section": section, "claim": claim, "measured": measured, "verdict": verdict, "note": note})
+
+    # --- nominal -------------------------------------------------------------------------------
+    def bias(p: str, c: str) -> float:
+        vals = []
+        for r in get(p, c):
+            m = _undisturbed_contact(r)
+            vals.append(float(np.mean(r.force_true[m, 2] - r.ref_force[m, 2])))
+        return _mean(vals)
+
+    def rmse(p: str, c: str, mask: Callable[[EpisodeRecord], np.ndarray] = _undisturbed_contact) -> float:
+        vals = []
+        for r in get(p, c):
+            m = mask(r)
+            vals.append(float(np.sqrt(np.mean((r.force_true[m, 2] - r.ref_force[m, 2]) ** 2))))
+        return _mean(vals)
+
+    def stick_slip(p: str, c: str) -> float:
+        vals = []
+        for r in get(p, c):
+            m = _undisturbed_contact(r)
+            fx = r.force_true[:, 0]
+            kernel = np.ones(200) / 200
+            hp = fx - np.convolve(fx, kernel, mode="same")
+            vals.append(float(np.sqrt(np.mean(hp[m] ** 2))))
+        return _mean(vals)
+
+    b_ls, b_hs, b_os = bias("LS", "nominal"), bias("HS", "nominal"), bias("OS", "nominal")
+    add(
+        "nominal",
+        "LS cannot reach the desired z force",
+        f"mean F_z - F_d,z in contact: LS {_fmt(b_ls, 'N')}",
+        b_ls < -3.0,
+    )
+    ss = {p: stick_slip(p, "nominal") for p in ("LS", "HS", "OS")}
+    add(
+        "nominal",
+        "HS presses too hard and shows stick-slip along x",
+        f"bias HS {_fmt(b_hs, 'N')}; stick-slip (RMS of high-passed F_x) HS {_fmt(ss['HS'], 'N')}, "
+        f"LS {_fmt(ss['LS'], 'N')}, OS {_fmt(ss['OS'], 'N')}",
+        b_hs > 3.0 and ss["HS"] > 1.5 * max(ss["LS"], ss["OS"]),
+    )
+    r_ls, r_hs, r_os = rmse("LS", "nominal"), rmse("HS", "nominal"), rmse("OS", "nominal")
+    free_k = []
+    for r in get("OS", "nominal"):
+        free = (r.phase % 2 == 1) & (r.ref_force[:, 2] < 1.0)
+        free_k.append(float(np.mean(r.stiffness[free])))
+    add(
+        "nominal",
+        "OS tracks the force and stays compliant in free motion",
+        f"F_z RMSE in contact: OS {_fmt(r_os, 'N')}, LS {_fmt(r_ls, 'N')}, HS {_fmt(r_hs, 'N')} (bias OS "
+        f"{_fmt(b_os, 'N')}); mean k in free motion OS {_fmt(_mean(free_k), 'N/m')}",
+        r_os < min(r_ls, r_hs) and _mean(free_k) < 300.0,
+    )
+    eps = 0.4
+    tmins = [float(r.tank_energy.min()) for r in get("OS", "nominal")]
+    trend = [float(r.tank_energy[-1] - r.tank_energy[0]) for r in get("OS", "nominal")]
+    add(
+        "nominal",
+        "the tank never falls below eps and trends upward (OS)",
+        f"OS tank min {_fmt(min(tmins) if tmins else float('nan'), 'J')} (eps {eps} J); final - initial "
+        f"{_fmt(_mean(trend), 'J')}",
+        bool(tmins) and min(tmins) >= eps - 1e-9 and _mean(trend) > 0,
+    )
+
+    # --- disturbed --------------------------------------------------------------------------------
+    ls_d = get("LS", "disturbed")
+    ls_peak = max((float(np.abs(r.force_true).max()) for r in ls_d), default=float("nan"))
+    add(
+        "disturbed",
+        "LS stays compliant but under-presses",
+        f"LS safety stops {sum(r.safety_stop for r in ls_d)}/{len(ls_d)}; bias outside disturbances "
+        f"{_fmt(bias('LS', 'disturbed'), 'N')}; peak |F| {_fmt(ls_peak, 'N')}",
+        bool(ls_d) and not any(r.safety_stop for r in ls_d) and bias("LS", "disturbed") < -3.0,
+    )
+    hs_d = get("HS", "disturbed")
+    stops = [(r.stop_reason, r.disturbance[-1], r.stop_time) for r in hs_d]
+    lift_stop = all(r.safety_stop and r.disturbance[-1] == 0 for r in hs_d) and bool(hs_d)
+    add(
+        "disturbed",
+        "HS exceeds F_max as soon as the table is lifted (safety stop)",
+        "HS stops: " + ", ".join(f"{s} in disturbance {d + 1} at {t:.2f} s" for s, d, t in stops),
+        lift_stop,
+    )
+    hs_h = get("HS", "human")
+    add(
+        "disturbed",
+        "HS exceeds F_max when the human stops the end-effector (safety stop)",
+        "HS (human-only program) stops: "
+        + ", ".join(f"{r.stop_reason} at {r.stop_time:.2f} s" for r in hs_h if r.safety_stop)
+        + f" ({sum(r.safety_stop for r in hs_h)}/{len(hs_h)})",
+        bool(hs_h) and all(r.safety_stop and r.stop_reason == "force_limit_x" for r in hs_h),
+    )
+    os_d = get("OS", "disturbed")
+    r_os_d, r_ls_d = rmse("OS", "disturbed", _contact), rmse("LS", "disturbed", _contact)
+    lifts = []
+    for r in os_d:
+        for name in ("1_", "2_", "3_"):
+            m = _window_mask(r, name)
+            if m.any():
+                lifts.append(float(np.mean(r.stiffness[m, 2])))
+    os_stops = [
+        f"{r.stop_reason} in disturbance {r.disturbance[-1] + 1} at {r.stop_time:.2f} s" for r in os_d if r.safety_stop
+    ]
+    add(
+        "disturbed",
+        "OS adapts k_z to keep tracking the force under table lifts",
+        f"F_z RMSE in contact phases OS {_fmt(r_os_d, 'N')} vs LS {_fmt(r_ls_d, 'N')}; mean k_z during lifts "
+        f"1-3 {_fmt(_mean(lifts), 'N/m')}; OS safety stops: {', '.join(os_stops) or 'none'}",
+        bool(os_d) and r_os_d < r_ls_d and not os_stops,
+        ""
+        if not os_stops
+        else (
+            "the high-frequency shake (disturbance 4) makes the sponge lose contact and hit the table again; the "
+            "N = 1 QP raises k_z while contact is lost (the model F = k e + d xd sees no force), so the next impact "
+            "exceeds F_max. LS stays just below it."
+        ),
+    )
+    kx_human = []
+    stop_in_human = 0
+    for r in get("OS", "human"):
+        for name in ("5_", "6_"):
+            m = _window_mask(r, name)
+            if m.any():
+                kx_human.append(float(np.mean(r.stiffness[m, 0])))
+        stop_in_human += int(r.safety_stop)
+    add(
+        "disturbed",
+        "OS keeps k_x low, so the human stop is compliant",
+        f"OS mean k_x while grabbed {_fmt(_mean(kx_human), 'N/m')}; OS safety stops in the human program "
+        f"{stop_in_human}/{len(get('OS', 'human'))}",
+        bool(kx_human) and _mean(kx_human) < 400.0 and stop_in_human == 0,
+    )
+    tmins_d = [float(r.tank_energy.min()) for r in os_d + get("OS", "human")]
+    add(
+        "disturbed",
+        "the tank stays above eps (OS)",
+        f"OS tank min {_fmt(min(tmins_d) if tmins_d else float('nan'), 'J')}",
+        bool(tmins_d) and min(tmins_d) >= eps - 1e-9,
+    )
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--run-dir", default="runs/paper", help="results folder (resumable)")
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--report", default=str(HERE / "REPORT.md"))
+    args = ap.parse_args()
+    run_dir = Path(args.run_dir)
+
+    suite = dataclasses.replace(load_suite("default"), seeds=tuple(range(args.seeds)))
+    human = [d for d in paper_disturbances() if d.name.startswith(("5_", "6_"))]
+    human_kwargs = {"disturbances": [{"type": d.type, **dataclasses.asdict(d)} for d in human]}
+    suite = dataclasses.replace(
+        suite,
+        conditions=(*suite.conditions, "human"),
+        env_ids={**suite.env_ids, "human": vicbench.ENV_IDS["disturbed"]},
+        condition_kwargs={**suite.condition_kwargs, "human": human_kwargs},
+    )
+    result = run_suite(suite, run_dir, workers=args.workers)
+    rows = evaluate(_records(run_dir))
+
+    lines = [
+        "# Reproducing the paper's findings in simulation",
+        "",
+        f"Generated by `python experiments/reproduce_paper.py` on {datetime.date.today().isoformat()} "
+        f"(vicbench {vicbench.__version__}); {len(result.ran) + len(result.skipped)} episodes in `{run_dir}`, "
+        f"{args.seeds} seeds per policy and condition. Conditions: nominal (Fig. 5), disturbed (the six "
+        "disturbances of Fig. 6, randomised per seed within the paper's measured spans) and human "
+        "(disturbances 5 and 6 only, as in Fig. 6 (c2)). Numbers are means over seeds, from MuJoCo's true "
+        "contact forces. Contact phases exclude the disturbance windows where stated.",
+        "",
+        "| | finding (DESIGN.md sec. 8) | measured | verdict |",
+        "|---|---|---|---|",
+    ]
+    for i, row in enumerate(rows, 1):
+        lines.append(f"| {i} | {row['section']}: {row['claim']} | {row['measured']} | **{row['verdict']}** |")
+    notes = [(i, r["note"]) for i, r in enumerate(rows, 1) if r["note"]]
+    if notes:
+        lines += ["", "## Where the simulation differs", ""]
+        lines += [f"* Finding {i}: {note}" for i, note in notes]
+    lines += ["", "## Summary table", "", result.report.markdown if result.report else "", ""]
+    atomic_write_text(Path(args.report), "\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
