@@ -96,11 +96,9 @@ class HorizonProblem:
     @property
     def status_if_solved(self) -> SolveStatus:
         """Status a solver reports for this window."""
-        if self.depleted:
-            return SolveStatus.TANK_DEPLETED
-        if self.tank_infeasible or self.force_relaxed:
-            return SolveStatus.INFEASIBLE_RELAXED
-        return SolveStatus.OPTIMAL
+        return SolveStatus.of(
+            depleted=self.depleted, tank_infeasible=self.tank_infeasible, force_relaxed=self.force_relaxed
+        )
 
     def _k(self, k: Any) -> np.ndarray:
         return np.asarray(k, dtype=np.float64).reshape(self.horizon, 3)

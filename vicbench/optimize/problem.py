@@ -219,11 +219,9 @@ class StepProblem:
     @property
     def status_if_solved(self) -> SolveStatus:
         """Status a solver reports for this instance."""
-        if self.depleted:
-            return SolveStatus.TANK_DEPLETED
-        if self.tank_infeasible or self.force_relaxed:
-            return SolveStatus.INFEASIBLE_RELAXED
-        return SolveStatus.OPTIMAL
+        return SolveStatus.of(
+            depleted=self.depleted, tank_infeasible=self.tank_infeasible, force_relaxed=self.force_relaxed
+        )
 
     def force(self, k: Any) -> np.ndarray:
         """Model interaction force ``F_ext(k) = k e + d xd`` [N]."""

@@ -35,6 +35,15 @@ class SolveStatus(StrEnum):
     TANK_DEPLETED = "tank_depleted"
     INFEASIBLE_RELAXED = "infeasible_relaxed"
 
+    @classmethod
+    def of(cls, *, depleted: bool, tank_infeasible: bool, force_relaxed: bool) -> SolveStatus:
+        """The status of an instance (step or window) with these feasibility facts."""
+        if depleted:
+            return cls.TANK_DEPLETED
+        if tank_infeasible or force_relaxed:
+            return cls.INFEASIBLE_RELAXED
+        return cls.OPTIMAL
+
 
 class ActiveBound(StrEnum):
     """Which bound on one axis holds with equality at the returned stiffness.
