@@ -114,3 +114,13 @@ def test_readme_metrics_table_is_the_generated_one():
     start = readme.index("<!-- metrics table")
     block = readme[readme.index("\n", start) + 1 : readme.index("<!-- end of metrics table -->")]
     assert block.strip() == metrics_markdown().strip()
+
+
+def test_ci_runs_exactly_the_readmes_test_command():
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text().splitlines()
+    commands = [line for line in readme[:25] if line.startswith("python3 -m venv")]
+    assert len(commands) == 2, "the README's first screen gives exactly two commands"
+    assert commands[0].endswith("vicbench run") and commands[1].endswith("pytest")
+    ci = (root / ".ci" / "run").read_text().strip().splitlines()
+    assert ci[-1] == commands[1]
