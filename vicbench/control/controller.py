@@ -79,6 +79,7 @@ class WholeBodyImpedanceController:
         self._mode_table = {MotionMode.MANIPULATION: p.manipulation, MotionMode.LOCOMOTION: p.locomotion}
         self.mode = MotionMode.MANIPULATION
         self._h, self._k0, self._d0 = _mode_vectors(p.manipulation)
+        self._sigma = 1.0 / (self._h * self._h)
         self._blend_from = (self._h, self._k0, self._d0)
         self._blend_to = self._blend_from
         self._blend_left = 0
@@ -91,6 +92,7 @@ class WholeBodyImpedanceController:
         """Start from configuration ``q`` (10,) at rest in ``mode``; q0 = q."""
         self.mode = MotionMode(mode)
         self._h, self._k0, self._d0 = _mode_vectors(self._mode_table[self.mode])
+        self._sigma = 1.0 / (self._h * self._h)
         self._blend_left = 0
         self.q0 = np.array(q, dtype=float)
         self.base.reset()
@@ -116,6 +118,7 @@ class WholeBodyImpedanceController:
         self._h = (1 - a) * h0 + a * h1
         self._k0 = (1 - a) * k0 + a * k1
         self._d0 = (1 - a) * d0 + a * d1
+        self._sigma = 1.0 / (self._h * self._h)
 
     @property
     def weights(self) -> np.ndarray:
@@ -153,7 +156,7 @@ class WholeBodyImpedanceController:
         lambda_inv = g_b + g_a
         # H is uniform on each block (ModeParams), so S = W^-1 M^-1 = H^-1 M H^-1 M^-1
         # = diag(1/h^2) and Lambda_W^-1 = J M^-1 S J^T = G_b / h_b^2 + G_a / h_a^2.
-        sigma = 1.0 / (self._h * self._h)
+        sigma = self._sigma
         lambda_w_inv = sigma[0] * g_b + sigma[3] * g_a
 
         # Impedance wrench with double-diagonalisation damping.
@@ -168,7 +171,7 @@ class WholeBodyImpedanceController:
 
         # Eq. (4), corrected: tau = tau0 + S J^T Lambda_W (Lambda^-1 F - J M^-1 tau0).
         tau0 = -self._d0 * qd - self._k0 * (q - self.q0)
-        rhs = lambda_inv @ wrench - (jb_minv @ tau0[:3] + x_a.T @ tau0[3:])
+        rhs = lambda_inv @ wrench - jb_minv @ tau0[:3] - x_a.T @ tau0[3:]
         z, info = _solve_spd(lambda_w_inv, rhs)
         if info != 0:
             raise np.linalg.LinAlgError(f"weighted Cartesian inertia is singular (LAPACK info={info})")

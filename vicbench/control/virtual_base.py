@@ -38,6 +38,6 @@ class VirtualBase:
         velocity limit.
         """
         v = (self._mass * self.velocity + dt * tau) / (self._mass + dt * self._damping)
-        np.clip(v, -self._limit, self._limit, out=v)
+        v = np.minimum(np.maximum(v, -self._limit), self._limit)
         self.velocity = v
         return v
