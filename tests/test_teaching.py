@@ -10,7 +10,7 @@ from vicbench.control.modes import MotionMode
 from vicbench.control.momentum_observer import MomentumObserver
 from vicbench.envs.reference import default_reference_path
 from vicbench.errors import ConfigError
-from vicbench.learning import AdmittanceLevel, learn_from_directory, load_model
+from vicbench.learning import GMR, AdmittanceLevel, align_demos, learn_from_directory, load_demo_set, load_model
 from vicbench.task import CleaningTask
 from vicbench.teaching import (
     ADMITTANCE_LEVELS,
@@ -151,3 +151,18 @@ def test_regeneration_reproduces_the_shipped_model(tmp_path):
     np.testing.assert_allclose(result.model.priors, shipped.priors, rtol=1e-7, atol=1e-12)
     np.testing.assert_allclose(result.model.means, shipped.means, rtol=1e-7, atol=1e-9)
     np.testing.assert_allclose(result.model.covariances, shipped.covariances, rtol=1e-6, atol=1e-12)
+
+    # The learned reference reproduces the real demonstrations' mean within their spread.
+    demos = load_demo_set(tmp_path / "demos")
+    aligned = align_demos(demos, method="linear", rate_hz=100.0)
+    ref = GMR(result.model)(aligned.t, with_covariance=False)
+    for name, demo_values, learned, tol in (
+        ("position", aligned.x_d, ref.x_d, 0.005),
+        ("force", aligned.f_ext_hat, ref.f_d, 1.5),
+    ):
+        mean, spread = demo_values.mean(axis=0), demo_values.std(axis=0)
+        inside = np.abs(learned - mean) <= 2.0 * spread + tol
+        assert inside.mean() > 0.95, f"{name}: only {inside.mean():.1%} of samples within the demos' spread"
+    free = aligned.f_ext_hat[:, :, 2].max(axis=0) < 0.5
+    assert free.sum() > 1000
+    assert np.percentile(np.abs(ref.f_d[free, 2]), 95) < 1.0, "the learned force is near zero in free motion"
