@@ -56,12 +56,14 @@ def main() -> None:
     def tick() -> None:
         loop.tick(x_d, r0, k)
 
-    def controller_only() -> None:
-        ctrl.compute(plant.q, plant.qd, x_d, r0, k)
-
     q, qd = plant.q, plant.qd
 
+    def controller_only() -> None:
+        ctrl.terms.invalidate()  # measure the model evaluation too (the loop caches it per state)
+        ctrl.compute(q, qd, x_d, r0, k)
+
     def model_terms() -> None:
+        ctrl.terms.invalidate()
         ctrl.terms.update(q, qd)
 
     def plant_step() -> None:

@@ -181,9 +181,9 @@ class WholeBodyImpedanceController:
         requested = tau[3:] + compensation
         saturated = np.abs(requested) > self._tau_limit
         arm = requested
-        if saturated.any():
+        if np.count_nonzero(saturated):
             self.saturation_count += 1
             arm = np.clip(requested, -self._tau_limit, self._tau_limit)
         base_tau = tau[:3]
-        base_velocity = self.base.step(base_tau, self.params.dt).copy()
+        base_velocity = self.base.step(base_tau, self.params.dt)
         return ControlOutput(arm, base_velocity, wrench, saturated, t.position, t.rotation, twist, base_tau, requested)

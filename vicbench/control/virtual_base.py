@@ -24,20 +24,25 @@ class VirtualBase:
         self._mass = np.array(mass, dtype=float)
         self._damping = np.array(damping, dtype=float)
         self._limit = np.array(velocity_limit, dtype=float)
+        self._neg_limit = -self._limit
         self.velocity = np.zeros(3)
+        self._dt = -1.0
+        self._a = self._b = np.zeros(3)
 
     def reset(self, velocity: np.ndarray | None = None) -> None:
         """Set the commanded base velocity (default: at rest)."""
         self.velocity = np.zeros(3) if velocity is None else np.array(velocity, dtype=float)
 
     def step(self, tau: np.ndarray, dt: float) -> np.ndarray:
-        """Advance by ``dt`` under virtual torque ``tau``; return the velocity command.
+        """Advance by ``dt`` under virtual torque ``tau``; return the velocity command (a new array).
 
         Semi-implicit: ``(M_v + dt D_v) v+ = M_v v + dt tau``, unconditionally
         stable in the damping term; the result is clipped to the platform's
         velocity limit.
         """
-        v = (self._mass * self.velocity + dt * tau) / (self._mass + dt * self._damping)
-        v = np.minimum(np.maximum(v, -self._limit), self._limit)
+        if dt != self._dt:  # coefficients of the update for this step length
+            den = self._mass + dt * self._damping
+            self._a, self._b, self._dt = self._mass / den, dt / den, dt
+        v = np.minimum(np.maximum(self._a * self.velocity + self._b * tau, self._neg_limit), self._limit)
         self.velocity = v
         return v

@@ -28,8 +28,7 @@ class WholeBodyTerms:
         self.jacobian = np.zeros((6, model.nv))
         self.position = np.zeros(3)
         self.rotation = np.eye(3)
-        self._at_q = np.full(model.nq, np.nan)
-        self._at_v = np.full(model.nv, np.nan)
+        self._at: bytes = b""  # (q, v) of the last evaluation, as bytes (exact, cheap to compare)
         # Pinocchio >= 3 fills the whole M in computeAllTerms; older versions only its upper triangle.
         probe = np.linspace(-0.5, 0.5, model.nq)
         pin.computeAllTerms(model, self.data, probe, probe)
@@ -39,6 +38,10 @@ class WholeBodyTerms:
         """M_a as a full symmetric matrix (from its upper triangle)."""
         m = self.arm_inertia
         return np.triu(m) + np.triu(m, 1).T
+
+    def invalidate(self) -> None:
+        """Forget the cached state: the next :meth:`update` evaluates the model."""
+        self._at = b""
 
     def full_inertia(self) -> np.ndarray:
         """The whole-body M(q) (10 x 10, symmetric) at the last update."""
@@ -51,12 +54,12 @@ class WholeBodyTerms:
         The plant's state after a physics step is read twice (the force observer,
         then the next control tick), so the cache halves the model evaluations.
         """
-        if np.array_equal(q, self._at_q) and np.array_equal(v, self._at_v):
+        key = q.tobytes() + v.tobytes()
+        if key == self._at:
             return
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)  # crba, nle, g, joint Jacobians, kinematics
-        self._at_q[:] = q
-        self._at_v[:] = v
+        self._at = key
         # Upper triangle is what crba guarantees; consumers read only that (LAPACK 'U').
         self.arm_inertia = data.M[3:, 3:].copy()
         self.bias = data.nle.copy()

@@ -20,6 +20,13 @@ from vicbench.robot.mujoco_model import SPONGE_GEOM, SPONGE_PAIR, TABLE_GEOM, TC
 from vicbench.robot.scene_params import SceneParams
 
 
+def _as_slice(ids: list[int]) -> slice | np.ndarray:
+    """Contiguous ids as a slice (cheaper to index with at 1 kHz), else an index array."""
+    if ids == list(range(ids[0], ids[0] + len(ids))):
+        return slice(ids[0], ids[0] + len(ids))
+    return np.array(ids)
+
+
 class MocaPlant:
     """MuJoCo simulation of MOCA at the table, stepped one physics step at a time."""
 
@@ -33,8 +40,8 @@ class MocaPlant:
         self._dadr = np.array([m.jnt_dofadr[m.joint(j).id] for j in joints])
         if not (np.array_equal(self._qadr, np.arange(10)) and np.array_equal(self._dadr, np.arange(10))):
             raise RuntimeError("unexpected joint layout: robot DoFs must come first")  # pragma: no cover
-        self._arm_act = np.array([m.actuator(f"{j}_motor").id for j in ARM_JOINTS])
-        self._base_act = np.array([m.actuator(f"{j}_vel").id for j in BASE_JOINTS])
+        self._arm_act = _as_slice([m.actuator(f"{j}_motor").id for j in ARM_JOINTS])
+        self._base_act = _as_slice([m.actuator(f"{j}_vel").id for j in BASE_JOINTS])
         self._table_act = m.actuator("table_lift_pos").id
         self._table_qadr = m.jnt_qposadr[m.joint("table_lift").id]
         self._table_dadr = m.jnt_dofadr[m.joint("table_lift").id]
