@@ -121,6 +121,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._k_min = np.array(qp.k_min, dtype=np.float64)
         self._k_max = np.array(qp.k_max, dtype=np.float64)
         self._f_max = np.array(qp.F_max, dtype=np.float64)
+        self._inv_k_range = 1.0 / np.maximum(self._k_max - self._k_min, 1e-9)
         self.action_space = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
         big = np.inf
         obs_spaces: dict[str, spaces.Space] = {
@@ -216,10 +217,10 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (3,):
             raise ConfigError(f"action: expected shape (3,) (k_x, k_y, k_z in N/m), got {np.shape(action)}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ConfigError(f"action: stiffness must be finite, got {a.tolist()}")
-        k = np.clip(a, self._k_min, self._k_max)
-        clipped = bool(np.any(k != a))
+        k = np.minimum(np.maximum(a, self._k_min), self._k_max)
+        clipped = bool((k != a).any())
         self._clipped_actions += int(clipped)
         terms = self._empty_step_terms()
         for _ in range(self.params.decision_every):
@@ -230,7 +231,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         w = self.params.reward
         force_term = w.force * terms["force_sq"] / n
         pos_term = w.position * terms["pos_sq"] / n
-        k_term = w.stiffness * float(np.mean((k - self._k_min) / np.maximum(self._k_max - self._k_min, 1e-9)))
+        k_term = w.stiffness * float(np.dot(k - self._k_min, self._inv_k_range)) / 3.0
         reward = -(force_term + pos_term + k_term) - (w.stop_penalty if self._stopped else 0.0)
         terminated = self._stopped or (self._tick >= self._max_ticks and not self._truncating)
         truncated = (not terminated) and self._tick >= self._max_ticks
@@ -303,15 +304,16 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         rec["disturbance"][i] = active
         rec["human_force"][i] = human
         rec["table_lift"][i] = plant.table_height - p.scene.table_height - self._table_offset
-        rec["torque_saturated"][i] = bool(out.saturated.any())
+        saturated = bool(out.saturated.any())
+        rec["torque_saturated"][i] = saturated
 
         self._tick = i + 1
         self._pos, self._vel, self._force_est = pos, vel, f_est
         terms["ticks"] += 1
         if is_contact_phase(phase):
             terms["force_sq"] += ((f_true[2] - ref[8]) / p.reward.force_scale) ** 2
-        terms["pos_sq"] += float(np.dot(e, e)) / p.reward.position_scale**2
-        terms["saturated"] |= bool(out.saturated.any())
+        terms["pos_sq"] += float(e @ e) / p.reward.position_scale**2
+        terms["saturated"] |= saturated
 
         signal = f_est if p.safety_signal == "estimate" else f_true
         over = np.abs(signal) > self._f_max

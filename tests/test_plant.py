@@ -71,3 +71,22 @@ def test_pressing_hard_while_sliding_shows_stick_slip():
     assert f_hs[:, 0].std() > 5.0 * f_ls[:, 0].std(), (f_hs[:, 0].std(), f_ls[:, 0].std())
     # LS slides smoothly.
     assert (np.abs(slip_ls) < 0.02).mean() < 0.1
+
+
+def test_contact_force_readout_equals_mujocos_contact_force():
+    """The vectorised readout against MuJoCo's own mj_contactForce, contact by contact."""
+    loop = ClosedLoop()
+    x0, r0 = loop.tcp_pose()
+    x_d = np.array([x0[0] + 0.05, x0[1], loop.plant.table_height - 0.05])
+    for _ in range(1500):
+        loop.tick(x_d, r0, np.full(3, 800.0))
+    m, d = loop.plant.model, loop.plant.data
+    assert d.ncon >= 1
+    expected = np.zeros(3)
+    buf = np.zeros(6)
+    sponge = m.geom("sponge_pad").id
+    for i in range(d.ncon):
+        mujoco.mj_contactForce(m, d, i, buf)
+        f = d.contact[i].frame.reshape(3, 3).T @ buf[:3]  # on geom2, world frame
+        expected += f if d.contact[i].geom2 == sponge else -f
+    np.testing.assert_allclose(loop.plant.contact_force(), expected, rtol=1e-12, atol=1e-12)

@@ -131,10 +131,9 @@ class MocaPlant:
         if n == 0:
             return np.zeros(3)
         contacts = d.contact
-        adr = contacts.efc_address[:n]
-        f_local = d.efc_force[adr[:, None] + self._three]
-        frames = contacts.frame[:n].reshape(n, 3, 3)
-        return -np.einsum("nij,ni->j", frames, f_local)
+        f_local = d.efc_force[contacts.efc_address[:n, None] + self._three]  # (n, 3)
+        frames = contacts.frame[:n].reshape(n, 3, 3)  # rows: normal, tangent 1, tangent 2
+        return -(f_local[:, :, None] * frames).sum(axis=(0, 1))
 
     def in_contact(self) -> bool:
         """Whether sponge and table touch."""
