@@ -141,7 +141,7 @@ def evaluate(recs: dict[tuple[str, str], list[EpisodeRecord]]) -> list[dict[str,
         "disturbed",
         "LS stays compliant but under-presses",
         f"LS safety stops {sum(r.safety_stop for r in ls_d)}/{len(ls_d)}; bias outside disturbances "
-        f"{_fmt(bias('LS', 'disturbed'), 'N')}; peak |F| {_fmt(ls_peak, 'N')}",
+        f"{_fmt(bias('LS', 'disturbed'), 'N')}; peak force {_fmt(ls_peak, 'N')}",
         bool(ls_d) and not any(r.safety_stop for r in ls_d) and bias("LS", "disturbed") < -3.0,
     )
     hs_d = get("HS", "disturbed")
@@ -182,9 +182,12 @@ def evaluate(recs: dict[tuple[str, str], list[EpisodeRecord]]) -> list[dict[str,
         ""
         if not os_stops
         else (
-            "the high-frequency shake (disturbance 4) makes the sponge lose contact and hit the table again; the "
-            "N = 1 QP raises k_z while contact is lost (the model F = k e + d xd sees no force), so the next impact "
-            "exceeds F_max. LS stays just below it."
+            "the high-frequency shake (disturbance 4, 2.1 Hz) lowers the table faster than the compliant arm "
+            "follows, so the sponge loses contact and hits the table again at every cycle. While contact is lost "
+            "the sponge drops towards x_d, e_z shrinks and the N = 1 QP raises k_z to keep k e_z = F_d (its model "
+            "has no inertia and no contact state); the next impact then exceeds F_max. LS, at k_min throughout, "
+            "peaks just below it. A QP with a horizon (N > 1, available through the qpsolvers path) or an "
+            "interaction model with the contact state could avoid it; we report the paper's N = 1 as it is."
         ),
     )
     kx_human = []
