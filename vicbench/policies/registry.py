@@ -2,7 +2,7 @@
 
 A policy name resolves, in this order, to a factory ``factory(env, **params)``:
 
-1. a built-in: ``"LS"``, ``"HS"``, ``"OS"``, ``"constant"`` (:data:`BUILTIN_POLICIES`);
+1. a built-in: ``"LS"``, ``"HS"``, ``"OS"``, ``"constant"``, ``"SB3"`` (:data:`BUILTIN_POLICIES`);
 2. an import path ``"pkg.mod:Attr"`` (``Attr`` may be dotted) or a file path
    ``"path/to/file.py:Attr"``;
 3. an entry point named so in the group :data:`ENTRY_POINT_GROUP`
@@ -47,11 +47,20 @@ __all__ = [
 PolicyFactory = Callable[..., StiffnessPolicy]
 """``factory(env, **params) -> StiffnessPolicy`` (a policy class or a function)."""
 
+
+def _sb3_policy(env: Any, **params: Any) -> StiffnessPolicy:
+    """``SB3``: a trained stable-baselines3 model (:class:`vicbench.rl.SB3Policy`, imported on use)."""
+    from vicbench.rl.policy import SB3Policy
+
+    return SB3Policy(env, **params)
+
+
 BUILTIN_POLICIES: dict[str, PolicyFactory] = {
     "LS": LowStiffness,
     "HS": HighStiffness,
     "OS": OptimalStiffness,
     "constant": ConstantStiffness,
+    "SB3": _sb3_policy,
 }
 """Built-in policies by name."""
 
