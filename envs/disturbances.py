@@ -291,7 +291,7 @@ def paper_disturbances(n_strokes: int = 6) -> tuple[DisturbanceSpec, ...]:
     last_return = 2 * (n_strokes - 1) - 1
     return (
         TableLift(
-            name="1_slow_lift", phase=0, delay=1.5, amplitude=0.124, speed=0.044,
+            name="1_slow_lift", phase=0, delay=0.3, amplitude=0.124, speed=0.044,
             amplitude_range=(0.120, 0.128), speed_range=(0.040, 0.047),
         ),
         TableLift(

@@ -1,9 +1,10 @@
 # The six disturbances of the paper's Fig. 6, in its order. gym.make(..., disturbances="this.yaml").
-# Each: type (table_lift | table_shake | human_stop), phase + delay (s) or at (s), parameters, *_range for randomisation.
+# Each: type (table_lift | table_shake | human_stop), phase + delay (s, from the phase's start: a stroke starts at
+# touch-down) or at (s), parameters, *_range for randomisation.
 disturbances:
 - type: table_lift
   phase: 0
-  delay: 1.5
+  delay: 0.3
   at: null
   name: 1_slow_lift
   amplitude: 0.124

@@ -103,6 +103,11 @@ class TableCleaningParams:
         check_range("TableCleaningParams.table_height_jitter", self.table_height_jitter, 0.0, 0.05)
         check_range("TableCleaningParams.friction_jitter", self.friction_jitter, 0.0, 0.5)
         check_range("TableCleaningParams.torque_noise", self.torque_noise, 0.0, 5.0)
+        if tuple(self.controller.torque_limits) != tuple(self.scene.torque_limits):
+            raise ConfigError(
+                f"TableCleaningParams.controller.torque_limits: {self.controller.torque_limits} must equal "
+                f"scene.torque_limits {self.scene.torque_limits} (the motors' limits)"
+            )
         if abs(self.controller.dt - self.scene.timestep) > 1e-12:
             raise ConfigError(
                 f"TableCleaningParams.controller.dt: {self.controller.dt} must equal "

@@ -42,45 +42,57 @@ class Reference:
         return self.trajectory.t_end
 
 
+def _runs(mask: np.ndarray) -> list[tuple[int, int, bool]]:
+    edges = np.flatnonzero(np.diff(mask.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [len(mask)]])
+    return [(int(a), int(b), bool(mask[a])) for a, b in itertools.pairwise(bounds)]
+
+
 def phase_windows(
     times: np.ndarray, force_z: np.ndarray, threshold: float, min_duration: float = 0.3
 ) -> list[tuple[float, float]]:
-    """Alternating contact / free windows from the reference normal force.
+    """Alternating stroke / return windows from the reference normal force.
 
-    Contact windows are where F_d,z > threshold for at least ``min_duration``
-    s (shorter blips are ignored). Window 0 (stroke 0) starts at the
-    beginning; free windows fill the gaps; the last window ends at the end.
+    A stroke is where F_d,z > threshold; dips shorter than ``min_duration`` s
+    inside a stroke do not split it, and contact blips shorter than that are
+    ignored. Stroke i is window 2 i (from its touch-down to its lift-off),
+    return i is window 2 i + 1 (the gap to the next touch-down). The approach
+    before the first stroke and the finish after the last one belong to no
+    window (phase -1, free motion).
     """
-    contact = force_z > threshold
-    edges = np.flatnonzero(np.diff(contact.astype(np.int8))) + 1
-    bounds = np.concatenate([[0], edges, [len(times)]])
-    runs = [(int(a), int(b), bool(contact[a])) for a, b in itertools.pairwise(bounds)]
     dt = times[1] - times[0] if len(times) > 1 else 1.0
-    strokes = [(a, b) for a, b, c in runs if c and (b - a) * dt >= min_duration]
+    contact = force_z > threshold
+    for a, b, c in _runs(contact):  # close short dips inside contact
+        if not c and a > 0 and b < len(contact) and (b - a) * dt < min_duration:
+            contact[a:b] = True
+    strokes = [(a, b) for a, b, c in _runs(contact) if c and (b - a) * dt >= min_duration]
     if not strokes:
         raise ConfigError(f"reference: no contact phase (F_d,z > {threshold} N for >= {min_duration} s) found")
     windows: list[tuple[float, float]] = []
-    t_end = float(times[-1])
     for i, (a, b) in enumerate(strokes):
-        start = float(times[0]) if i == 0 else float(times[a])
-        windows.append((start, float(times[b - 1])))
+        windows.append((float(times[a]), float(times[b - 1])))
         if i + 1 < len(strokes):
             windows.append((float(times[b - 1]), float(times[strokes[i + 1][0]])))
-    last_start, _ = windows[-1]
-    windows[-1] = (last_start, t_end)
     return windows
 
 
+def _phase_of_tick(times: np.ndarray, windows: list[tuple[float, float]]) -> np.ndarray:
+    phase = np.full(len(times), -1, dtype=np.int64)
+    for i, (t0, t1) in enumerate(windows):
+        phase[(times >= t0) & (times < t1)] = i
+    phase[times == windows[-1][1]] = len(windows) - 1
+    return phase
+
+
 @functools.lru_cache(maxsize=4)
-def _load(path: str, threshold: float) -> Reference:
+def _load(path: str, threshold: float, stamp: tuple[int, int]) -> Reference:
+    """``stamp`` (mtime_ns, size) makes a rewritten file a new cache entry."""
     model = load_model(path)
     traj = ReferenceTrajectory.from_model(model, rate_hz=1000.0, t_start=0.0)
     std = traj.std[:, 6:9].copy()
     times = traj.times
     windows = phase_windows(times, traj.f_d[:, 2], threshold)
-    phase = np.zeros(len(times), dtype=np.int64)
-    for i, (t0, _t1) in enumerate(windows):
-        phase[times >= t0] = i
+    phase = _phase_of_tick(times, windows)
     std.flags.writeable = False
     phase.flags.writeable = False
     # The covariance is not kept: only the force std is observed.
@@ -93,4 +105,5 @@ def load_reference(path: str | Path | None, threshold: float) -> Reference:
     p = default_reference_path() if path is None else Path(path)
     if not p.is_file():
         raise ConfigError(f"reference: model file {p} does not exist")
-    return _load(str(p.resolve()), float(threshold))
+    stat = p.stat()
+    return _load(str(p.resolve()), float(threshold), (stat.st_mtime_ns, stat.st_size))

@@ -131,7 +131,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         obs_spaces["stiffness_prev"] = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
         obs_spaces["tank_energy"] = spaces.Box(-big, big, shape=(1,), dtype=np.float64)
         obs_spaces["time"] = spaces.Box(0.0, big, shape=(1,), dtype=np.float64)
-        obs_spaces["phase"] = spaces.Box(0.0, float(len(self.reference.windows) - 1), shape=(1,), dtype=np.float64)
+        obs_spaces["phase"] = spaces.Box(-1.0, float(len(self.reference.windows) - 1), shape=(1,), dtype=np.float64)
         self.observation_space = spaces.Dict(obs_spaces)
 
         self.loop = ClosedLoop(p.scene, p.controller)
@@ -149,6 +149,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._max_ticks = max(1, math.ceil(duration / p.dt - 1e-9))
         self._truncating = p.max_episode_seconds is not None and p.max_episode_seconds < traj.t_end + p.end_hold
         self._start_q = self._start_configuration()
+        for spec in self.disturbance_specs:  # fail now, not at reset, if a spec names a missing phase
+            spec.schedule(list(self.reference.windows), None)
         self._renderer = None
         self._viewer = None
         self._alloc_record()
@@ -187,14 +189,14 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
         p = self.params
-        rng = self.np_random if p.randomize_disturbances else None
+        # Independent streams, so the nominal variation of a seed is the same in every condition.
+        jitter_rng, self._noise_rng, disturbance_rng = self.np_random.spawn(3)
         windows = list(self.reference.windows)
+        rng = disturbance_rng if p.randomize_disturbances else None
         self._scheduled: list[Scheduled] = [spec.schedule(windows, rng) for spec in self.disturbance_specs]
         # Episode-to-episode variation of the nominal conditions (seeded).
-        r = self.np_random
-        self._table_offset = float(r.uniform(-1.0, 1.0)) * p.table_height_jitter
-        friction_scale = 1.0 + float(r.uniform(-1.0, 1.0)) * p.friction_jitter
-        self._noise_rng = np.random.default_rng(r.integers(2**63))
+        self._table_offset = float(jitter_rng.uniform(-1.0, 1.0)) * p.table_height_jitter
+        friction_scale = 1.0 + float(jitter_rng.uniform(-1.0, 1.0)) * p.friction_jitter
         self.loop.reset(arm_q=self._start_q, friction_scale=friction_scale, table_offset=self._table_offset)
         plant = self.loop.plant
         self.observer.reset(plant.q, plant.qd)
@@ -223,8 +225,10 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         clipped = bool((k != a).any())
         self._clipped_actions += int(clipped)
         terms = self._empty_step_terms()
+        # Damping of eq. (16) from the stiffness of the previous decision, as the QP assumed.
+        d_prev = 2.0 * self.params.qp.damping_ratio * np.sqrt(self._k)
         for _ in range(self.params.decision_every):
-            self._advance(k, terms)
+            self._advance(k, d_prev, terms)
             if self._stopped or self._tick >= self._max_ticks:
                 break
         n = max(terms["ticks"], 1)
@@ -244,7 +248,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return self._observation(), float(reward), bool(terminated), bool(truncated), info
 
     # -- one control tick ------------------------------------------------------
-    def _advance(self, k: np.ndarray, terms: dict[str, Any]) -> None:
+    def _advance(self, k: np.ndarray, d_prev: np.ndarray, terms: dict[str, Any]) -> None:
         p = self.params
         loop, plant = self.loop, self.loop.plant
         i = self._tick
@@ -270,9 +274,9 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
         # The tank integrates eq. (13) with the state the policy observed for this tick (e, xd before
         # the step, damping from the previous stiffness), exactly the prediction the QP constrains.
-        e = self._pos - x_d
-        d_prev = 2.0 * p.qp.damping_ratio * np.sqrt(self._k)
-        self.tank.advance(k, e, self._vel, d_prev, p.dt)  # inputs are finite by construction
+        pos_before, vel_before = self._pos, self._vel
+        e = pos_before - x_d
+        self.tank.advance(k, e, vel_before, d_prev, p.dt)  # inputs are finite by construction
         out = loop.tick(x_d, TOOL_DOWN, k)
         qd = plant.qd
         tau_measured = out.arm_torque
@@ -289,8 +293,9 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
         rec = self._rec
         rec["t"][i] = t
-        rec["pos"][i] = pos
-        rec["vel"][i] = vel
+        # Row i describes tick i: the state at its start, its reference, the contact force during it.
+        rec["pos"][i] = pos_before
+        rec["vel"][i] = vel_before
         rec["ref_pos"][i] = x_d
         rec["ref_vel"][i] = ref[3:6]
         rec["ref_force"][i] = ref[6:9]

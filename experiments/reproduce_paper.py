@@ -176,8 +176,9 @@ def evaluate(recs: dict[tuple[str, str], list[EpisodeRecord]]) -> list[dict[str,
     add(
         "disturbed",
         "OS adapts k_z to keep tracking the force under table lifts",
-        f"F_z RMSE in contact phases OS {_fmt(r_os_d, 'N')} vs LS {_fmt(r_ls_d, 'N')}; mean k_z during lifts "
-        f"1-3 {_fmt(_mean(lifts), 'N/m')}; OS safety stops: {', '.join(os_stops) or 'none'}",
+        f"F_z RMSE in contact phases OS {_fmt(r_os_d, 'N')} vs LS {_fmt(r_ls_d, 'N')} (OS over the part it "
+        f"completed); mean k_z during lifts 1-3 {_fmt(_mean(lifts), 'N/m')}; OS safety stops: "
+        f"{', '.join(os_stops) or 'none'}",
         bool(os_d) and r_os_d < r_ls_d and not os_stops,
         ""
         if not os_stops
@@ -186,8 +187,11 @@ def evaluate(recs: dict[tuple[str, str], list[EpisodeRecord]]) -> list[dict[str,
             "follows, so the sponge loses contact and hits the table again at every cycle. While contact is lost "
             "the sponge drops towards x_d, e_z shrinks and the N = 1 QP raises k_z to keep k e_z = F_d (its model "
             "has no inertia and no contact state); the next impact then exceeds F_max. LS, at k_min throughout, "
-            "peaks just below it. A QP with a horizon (N > 1, available through the qpsolvers path) or an "
-            "interaction model with the contact state could avoid it; we report the paper's N = 1 as it is."
+            "peaks just below it. The QP's damping model (eq. 16, 2 0.707 sqrt(k), i.e. unit mass) is also 2-2.6x "
+            "below the damping the controller applies (double diagonalisation with the whole-body Cartesian "
+            "inertia), so at the impact velocities (~0.4 m/s) it under-predicts the force by ~15 N. A QP with a "
+            "horizon (N > 1, available through the qpsolvers path), the controller's damping in the model, or "
+            "the contact state could avoid it; we report the paper's formulation as it is."
         ),
     )
     kx_human = []
@@ -206,11 +210,14 @@ def evaluate(recs: dict[tuple[str, str], list[EpisodeRecord]]) -> list[dict[str,
         bool(kx_human) and _mean(kx_human) < 400.0 and stop_in_human == 0,
     )
     tmins_d = [float(r.tank_energy.min()) for r in os_d + get("OS", "human")]
+    covered = _mean([float((r.t[-1] + r.t[1] - r.t[0]) / r.duration) for r in os_d])
     add(
         "disturbed",
         "the tank stays above eps (OS)",
-        f"OS tank min {_fmt(min(tmins_d) if tmins_d else float('nan'), 'J')}",
+        f"OS tank min {_fmt(min(tmins_d) if tmins_d else float('nan'), 'J')}; the disturbed OS episodes cover "
+        f"{covered:.0%} of the task before their safety stop (the human program: all of it)",
         bool(tmins_d) and min(tmins_d) >= eps - 1e-9,
+        "" if covered > 0.999 else "verified only over the part of the disturbed task that OS completed (see 8).",
     )
     return rows
 

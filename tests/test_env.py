@@ -262,3 +262,49 @@ def test_seeds_vary_the_nominal_conditions():
     assert not np.array_equal(a.force_est, b.force_est)
     assert abs(a.meta["table_offset"] - b.meta["table_offset"]) > 0
     assert max(abs(a.meta["table_offset"]), abs(b.meta["table_offset"])) <= 0.003
+
+
+def test_phase_windows_ignore_short_dips_and_leave_approach_and_finish_free():
+    from vicbench.envs.reference import phase_windows
+
+    t = np.arange(0.0, 10.0, 0.001)
+    f = np.where((t > 1.0) & (t < 5.0), 12.0, 0.0)
+    f[(t > 3.0) & (t < 3.02)] = 1.0  # a 20 ms dip inside the stroke
+    f[(t > 6.0) & (t < 9.0)] = 12.0
+    f[(t > 5.5) & (t < 5.6)] = 12.0  # a 0.1 s blip during the return
+    windows = phase_windows(t, f, 3.0)
+    assert len(windows) == 3
+    assert windows[0][0] == pytest.approx(1.001) and windows[-1][1] == pytest.approx(8.999)
+    env = make()
+    phase = env.unwrapped.reference.phase_of_tick
+    assert phase[0] == -1 and phase[-1] == -1 and set(np.unique(phase)) == set(range(-1, 11))
+
+
+def test_reference_cache_follows_a_rewritten_model_file(tmp_path):
+    import shutil
+
+    from vicbench.envs.reference import default_reference_path, load_reference
+
+    path = tmp_path / "m.npz"
+    shutil.copy(default_reference_path(), path)
+    first = load_reference(path, 3.0)
+    assert load_reference(path, 3.0) is first
+    os_stat = path.stat()
+    import os
+
+    os.utime(path, ns=(os_stat.st_atime_ns, os_stat.st_mtime_ns + 1_000_000))
+    assert load_reference(path, 3.0) is not first
+
+
+def test_controller_and_motor_torque_limits_must_agree():
+    with pytest.raises(ConfigError, match="torque_limits"):
+        make(params={"scene.torque_limits": [40.0] * 4 + [6.0] * 3})
+
+
+def test_a_seed_varies_the_nominal_conditions_the_same_way_in_every_condition():
+    a = make("nominal")
+    b = make("disturbed", params={"randomize_disturbances": True})
+    a.reset(seed=5)
+    b.reset(seed=5)
+    assert a.unwrapped._table_offset == b.unwrapped._table_offset
+    assert a.unwrapped.loop.plant.friction_scale == b.unwrapped.loop.plant.friction_scale
