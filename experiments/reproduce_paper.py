@@ -143,6 +143,14 @@ def evaluate(recs: dict[tuple[str, str], list[EpisodeRecord]]) -> list[dict[str,
         f"LS safety stops {sum(r.safety_stop for r in ls_d)}/{len(ls_d)}; bias outside disturbances "
         f"{_fmt(bias('LS', 'disturbed'), 'N')}; peak force {_fmt(ls_peak, 'N')}",
         bool(ls_d) and not any(r.safety_stop for r in ls_d) and bias("LS", "disturbed") < -3.0,
+        "; ".join(
+            f"LS stopped ({r.stop_reason}) at {r.stop_time:.2f} s in "
+            f"{r.disturbance_windows[int(r.disturbance[-1])]['name']} at "
+            f"{r.disturbance_windows[int(r.disturbance[-1])].get('frequency', float('nan')):.2f} Hz: the shake's "
+            "impacts (the sponge loses contact between cycles) reach ~60 N at any stiffness, k_min included"
+            for r in ls_d
+            if r.safety_stop and r.disturbance[-1] >= 0
+        ),
     )
     hs_d = get("HS", "disturbed")
     stops = [(r.stop_reason, r.disturbance[-1], r.stop_time) for r in hs_d]
