@@ -90,3 +90,18 @@ def test_contact_force_readout_equals_mujocos_contact_force():
         f = d.contact[i].frame.reshape(3, 3).T @ buf[:3]  # on geom2, world frame
         expected += f if d.contact[i].geom2 == sponge else -f
     np.testing.assert_allclose(loop.plant.contact_force(), expected, rtol=1e-12, atol=1e-12)
+
+
+def test_plant_parameters_are_validated_with_the_field_name():
+    from vicbench.robot.description import BaseParams, ToolParams
+
+    with pytest.raises(ConfigError, match=r"ToolParams\.pad_size"):
+        ToolParams(pad_size=(0.1, 0.1))
+    with pytest.raises(ConfigError, match=r"ToolParams\.holder_mass"):
+        ToolParams(holder_mass=-1.0)
+    with pytest.raises(ConfigError, match=r"BaseParams\.half_size"):
+        BaseParams(half_size=(0.4, 0.0, 0.2))
+    with pytest.raises(ConfigError, match=r"SceneParams\.timestep"):
+        SceneParams(timestep=0.01)
+    with pytest.raises(ConfigError, match=r"SpongeContactParams\.mu_static"):
+        SpongeContactParams(mu_static=0.1, mu_kinetic=0.5)

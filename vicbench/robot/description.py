@@ -19,7 +19,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
-from vicbench.errors import VicbenchError
+from vicbench.errors import ConfigError, VicbenchError
 from vicbench.validation import check_range
 
 ARM_JOINTS: tuple[str, ...] = tuple(f"panda_joint{i}" for i in range(1, 8))
@@ -63,11 +63,11 @@ class ToolParams:
         check_range("ToolParams.holder_com", self.holder_com, 0.0, self.length)
         check_range("ToolParams.skin_mass", self.skin_mass, 1e-4, 1.0)
         if len(self.pad_size) != 3:
-            raise VicbenchError(f"ToolParams.pad_size: expected 3 values (x, y, z), got {self.pad_size!r}")
+            raise ConfigError(f"ToolParams.pad_size: expected 3 values (x, y, z), got {self.pad_size!r}")
         for i, s in enumerate(self.pad_size):
             check_range(f"ToolParams.pad_size[{i}]", s, 1e-3, 0.5)
         if self.pad_size[2] >= self.length:
-            raise VicbenchError(
+            raise ConfigError(
                 f"ToolParams.pad_size[2]: pad thickness {self.pad_size[2]} must be below the tool length {self.length}"
             )
 
@@ -95,9 +95,9 @@ class BaseParams:
     def __post_init__(self) -> None:
         check_range("BaseParams.mass", self.mass, 1.0, 1000.0)
         if len(self.half_size) != 3 or any(h <= 0 for h in self.half_size):
-            raise VicbenchError(f"BaseParams.half_size: expected 3 positive values, got {self.half_size!r}")
+            raise ConfigError(f"BaseParams.half_size: expected 3 positive values, got {self.half_size!r}")
         if len(self.arm_mount) != 3:
-            raise VicbenchError(f"BaseParams.arm_mount: expected (x, y, z), got {self.arm_mount!r}")
+            raise ConfigError(f"BaseParams.arm_mount: expected (x, y, z), got {self.arm_mount!r}")
         check_range("BaseParams.com_height", self.com_height, 0.0, 2.0)
 
     @property
