@@ -63,6 +63,8 @@ class TableCleaningParams:
         table_height_jitter: the table's height varies by up to +- this (m) between episodes (seeded).
         friction_jitter: the sponge's friction varies by up to +- this fraction between episodes (seeded).
         torque_noise: standard deviation of the joint torque sensors feeding the force observer, N m.
+        tank_damping: the damping in the observer tank's dissipation term: "eq16" (the paper's
+            2 zeta sqrt(k_prev)) or "applied" (the diagonal of the damping the controller applied).
         reward: reward weights.
     """
 
@@ -81,6 +83,7 @@ class TableCleaningParams:
     table_height_jitter: float = 0.003
     friction_jitter: float = 0.05
     torque_noise: float = 0.02
+    tank_damping: str = "eq16"
     reward: RewardWeights = field(default_factory=RewardWeights)
 
     def __post_init__(self) -> None:
@@ -103,6 +106,10 @@ class TableCleaningParams:
         check_range("TableCleaningParams.table_height_jitter", self.table_height_jitter, 0.0, 0.05)
         check_range("TableCleaningParams.friction_jitter", self.friction_jitter, 0.0, 0.5)
         check_range("TableCleaningParams.torque_noise", self.torque_noise, 0.0, 5.0)
+        if self.tank_damping not in ("eq16", "applied"):
+            raise ConfigError(
+                f"TableCleaningParams.tank_damping: expected 'eq16' or 'applied', got {self.tank_damping!r}"
+            )
         if tuple(self.controller.torque_limits) != tuple(self.scene.torque_limits):
             raise ConfigError(
                 f"TableCleaningParams.controller.torque_limits: {self.controller.torque_limits} must equal "

@@ -57,6 +57,7 @@ OBS_KEYS_3 = (
     "ref_force",
     "ref_force_std",
     "stiffness_prev",
+    "damping_prev",
 )
 OBS_KEYS_1 = ("tank_energy", "time", "phase")
 CONDITIONS = ("nominal", "disturbed")
@@ -129,6 +130,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         }
         obs_spaces["ref_force_std"] = spaces.Box(0.0, big, shape=(3,), dtype=np.float64)
         obs_spaces["stiffness_prev"] = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
+        obs_spaces["damping_prev"] = spaces.Box(0.0, big, shape=(3,), dtype=np.float64)
         obs_spaces["tank_energy"] = spaces.Box(-big, big, shape=(1,), dtype=np.float64)
         obs_spaces["time"] = spaces.Box(0.0, big, shape=(1,), dtype=np.float64)
         obs_spaces["phase"] = spaces.Box(-1.0, float(len(self.reference.windows) - 1), shape=(1,), dtype=np.float64)
@@ -205,6 +207,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._k = self._k_min.copy()
         self._force_est = np.zeros(3)
         self._pos, self._rot = self.loop.tcp_pose()
+        start = self.loop.plant
+        self._damping = np.diag(self.loop.controller.damping_matrix(start.q, start.qd, self._k))[:3].copy()
         self._vel = np.zeros(3)
         self._stopped = False
         self._stop_time = math.nan
@@ -226,7 +230,10 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._clipped_actions += int(clipped)
         terms = self._empty_step_terms()
         # Damping of eq. (16) from the stiffness of the previous decision, as the QP assumed.
-        d_prev = 2.0 * self.params.qp.damping_ratio * np.sqrt(self._k)
+        if self.params.tank_damping == "applied":
+            d_prev = self._damping.copy()
+        else:
+            d_prev = 2.0 * self.params.qp.damping_ratio * np.sqrt(self._k)
         for _ in range(self.params.decision_every):
             self._advance(k, d_prev, terms)
             if self._stopped or self._tick >= self._max_ticks:
@@ -290,6 +297,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         pos = at_new_state.position.copy()
         vel = at_new_state.jacobian[:3] @ qd
         self._k = k
+        self._damping = out.damping_diag[:3].copy()
 
         rec = self._rec
         rec["t"][i] = t
@@ -344,6 +352,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "ref_force": ref[6:9].copy(),
             "ref_force_std": self._ref_std[j].copy(),
             "stiffness_prev": self._k.copy(),
+            "damping_prev": self._damping.copy(),
             "tank_energy": np.array([self.tank.energy]),
             "time": np.array([self._tick * self.params.dt]),
             "phase": np.array([float(self._phase_of_tick[j])]),

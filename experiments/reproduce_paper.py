@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import vicbench
-from vicbench.benchmark import load_suite, run_suite, stored_episodes
+from vicbench.benchmark import PolicySpec, load_suite, run_suite, stored_episodes
 from vicbench.envs.disturbances import paper_disturbances
 from vicbench.episode_record import EpisodeRecord
 from vicbench.io_atomic import atomic_write_text
@@ -251,6 +251,42 @@ def main() -> None:
     result = run_suite(suite, run_dir, workers=args.workers)
     rows = evaluate(_records(run_dir))
 
+    # Extension (not in the paper): OS with the damping the controller applies in its QP and tank.
+    applied = dataclasses.replace(
+        suite,
+        name="applied_damping",
+        policies=(PolicySpec("OS", {"damping": "applied"}, "OS-D"),),
+        env_kwargs={**suite.env_kwargs, "params": {"tank_damping": "applied"}},
+        condition_kwargs={
+            "disturbed": {"params": {"tank_damping": "applied", "randomize_disturbances": True}},
+            "human": human_kwargs,
+        },
+    )
+    applied_dir = run_dir / "applied_damping"
+    applied_result = run_suite(applied, applied_dir, workers=args.workers)
+    ext = _records(applied_dir)
+    ext_lines = []
+    for cond in ("nominal", "disturbed", "human"):
+        recs = ext.get(("OS-D", cond), [])
+        if not recs:
+            continue
+        m = [_undisturbed_contact(r) for r in recs]
+        rmse_v = _mean(
+            [
+                float(np.sqrt(np.mean((r.force_true[k, 2] - r.ref_force[k, 2]) ** 2)))
+                for r, k in zip(recs, m, strict=True)
+            ]
+        )
+        stops = [
+            f"{r.stop_reason} in disturbance {int(r.disturbance[-1]) + 1} at {r.stop_time:.2f} s"
+            for r in recs
+            if r.safety_stop
+        ]
+        ext_lines.append(
+            f"| {cond} | {_fmt(rmse_v, 'N')} | {min(float(r.tank_energy.min()) for r in recs):.3f} J | "
+            f"{len(stops)}/{len(recs)}{(': ' + ', '.join(stops)) if stops else ''} |"
+        )
+
     lines = [
         "# Reproducing the paper's findings in simulation",
         "",
@@ -270,7 +306,27 @@ def main() -> None:
     if notes:
         lines += ["", "## Where the simulation differs", ""]
         lines += [f"* Finding {i}: {note}" for i, note in notes]
-    lines += ["", "## Summary table", "", result.report.markdown if result.report else "", ""]
+    lines += [
+        "",
+        "## Extension: OS with the damping the controller applies",
+        "",
+        "Not in the paper. The QP's interaction model and tank row use eq. (16), `d = 2 0.707 sqrt(k_prev)` "
+        "(unit mass), while the controller applies double-diagonalisation damping with the whole-body "
+        'Cartesian inertia, 2-2.6x larger. `OS-D` feeds the applied damping (`obs["damping_prev"]`) to the '
+        'QP, and the environment\'s tank uses it too (`tank_damping="applied"`). Same seeds and '
+        "conditions; F_z RMSE over undisturbed contact:",
+        "",
+        "| condition | F_z RMSE | tank min | safety stops |",
+        "|---|---|---|---|",
+        *ext_lines,
+        "",
+        "## Summary table",
+        "",
+        result.report.markdown if result.report else "",
+        "",
+        applied_result.report.markdown if applied_result.report else "",
+        "",
+    ]
     atomic_write_text(Path(args.report), "\n".join(lines) + "\n")
     print("\n".join(lines))
 

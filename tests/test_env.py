@@ -56,7 +56,7 @@ def test_gymnasium_env_checker(condition):
 def test_flatten_observation_wrapper():
     env = gym.wrappers.FlattenObservation(make(max_episode_seconds=0.05))
     obs, _ = env.reset(seed=1)
-    assert obs.shape == (9 * 3 + 3,)
+    assert obs.shape == (10 * 3 + 3,)
     obs, *_ = env.step(env.action_space.sample())
     assert np.all(np.isfinite(obs))
 
@@ -308,3 +308,36 @@ def test_a_seed_varies_the_nominal_conditions_the_same_way_in_every_condition():
     b.reset(seed=5)
     assert a.unwrapped._table_offset == b.unwrapped._table_offset
     assert a.unwrapped.loop.plant.friction_scale == b.unwrapped.loop.plant.friction_scale
+
+
+@pytest.mark.parametrize("damping", ["eq16", "applied"])
+def test_the_env_tank_is_exactly_what_the_os_qp_predicted(damping):
+    """OS's QP predicts T after the tick; the env's observer tank lands on it (same e, xd, d, k, dt)."""
+    from vicbench.policies import make_policy
+
+    env = make("disturbed", params={"tank_damping": damping}, max_episode_seconds=4.0)
+    policy = make_policy("OS", env.unwrapped, damping=damping)
+    obs, _ = env.reset(seed=3)
+    worst, low = 0.0, np.inf
+    while True:
+        k = policy.act(obs)
+        predicted = policy.last_result.energy
+        obs, _, term, trunc, _ = env.step(k)
+        worst = max(worst, abs(obs["tank_energy"][0] - predicted))
+        low = min(low, obs["tank_energy"][0])
+        if term or trunc:
+            break
+    assert worst < 1e-9
+    assert low >= 0.4 - 1e-12
+
+
+def test_damping_prev_is_the_damping_the_controller_applied():
+    env = make(max_episode_seconds=0.05)
+    obs, _ = env.reset(seed=0)
+    loop = env.unwrapped.loop
+    expected = np.diag(loop.controller.damping_matrix(loop.plant.q, loop.plant.qd, np.full(3, 200.0)))[:3]
+    np.testing.assert_allclose(obs["damping_prev"], expected, rtol=1e-12)
+    obs, *_ = env.step(np.array([300.0, 500.0, 900.0]))
+    np.testing.assert_array_equal(obs["damping_prev"], loop.last.damping_diag[:3])
+    # With the whole-body Cartesian inertia it is well above eq. (16)'s unit-mass 2 zeta sqrt(k).
+    assert np.all(obs["damping_prev"] > 2 * 0.707 * np.sqrt([300.0, 500.0, 900.0]))

@@ -51,6 +51,8 @@ class ControlOutput(NamedTuple):
     """(3,) virtual torque on the base DoFs (input of eq. (1))."""
     requested_torque: np.ndarray
     """(7,) arm torque before saturation, N m."""
+    damping_diag: np.ndarray
+    """(6,) diagonal of the Cartesian damping matrix D applied this tick (N s/m, N m s/rad)."""
 
 
 def _solve_spd(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, int]:
@@ -145,14 +147,7 @@ class WholeBodyImpedanceController:
         j_b = jac[:, :3]
         j_a = jac[:, 3:]
 
-        # Controller inertia M = diag(M_v, M_a) (eq. 1). Its task-space pieces:
-        # G_b = J_b M_v^-1 J_b^T, G_a = J_a M_a^-1 J_a^T, Lambda^-1 = G_b + G_a.
-        x_a, info = _solve_spd(t.arm_inertia, j_a.T)
-        if info != 0:
-            raise np.linalg.LinAlgError(f"arm inertia is not positive definite (LAPACK info={info})")
-        jb_minv = j_b * self._base_mass_inv
-        g_b = jb_minv @ j_b.T
-        g_a = j_a @ x_a
+        x_a, jb_minv, g_b, g_a = self._task_space(j_b, j_a)
         lambda_inv = g_b + g_a
         # H is uniform on each block (ModeParams), so S = W^-1 M^-1 = H^-1 M H^-1 M^-1
         # = diag(1/h^2) and Lambda_W^-1 = J M^-1 S J^T = G_b / h_b^2 + G_a / h_a^2.
@@ -186,4 +181,29 @@ class WholeBodyImpedanceController:
             arm = np.clip(requested, -self._tau_limit, self._tau_limit)
         base_tau = tau[:3]
         base_velocity = self.base.step(base_tau, self.params.dt)
-        return ControlOutput(arm, base_velocity, wrench, saturated, t.position, t.rotation, twist, base_tau, requested)
+        return ControlOutput(
+            arm, base_velocity, wrench, saturated, t.position, t.rotation, twist, base_tau, requested, np.diag(damping)
+        )
+
+    def _task_space(self, j_b: np.ndarray, j_a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Task-space pieces of the controller inertia M = diag(M_v, M_a) (eq. 1).
+
+        Returns ``X_a = M_a^-1 J_a^T``, ``J_b M_v^-1``, ``G_b = J_b M_v^-1 J_b^T`` and
+        ``G_a = J_a M_a^-1 J_a^T``; ``Lambda^-1 = G_b + G_a``.
+        """
+        x_a, info = _solve_spd(self.terms.arm_inertia, j_a.T)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"arm inertia is not positive definite (LAPACK info={info})")
+        jb_minv = j_b * self._base_mass_inv
+        return x_a, jb_minv, jb_minv @ j_b.T, j_a @ x_a
+
+    def damping_matrix(self, q: np.ndarray, qd: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
+        """The (6, 6) damping D the controller would apply at (q, qd) with translational ``stiffness``.
+
+        No side effect on the controller's state (the model evaluation is cached per state).
+        """
+        t = self.terms
+        t.update(q, qd)
+        _, _, g_b, g_a = self._task_space(t.jacobian[:, :3], t.jacobian[:, 3:])
+        k = np.concatenate([np.asarray(stiffness, dtype=float), self._rot_k])
+        return double_diagonalization_damping(g_b + g_a, k, self.params.damping_ratio)

@@ -31,6 +31,10 @@ from vicbench.policies.protocol import Observation, StiffnessPolicyBase
 __all__ = ["OptimalStiffness"]
 
 
+DAMPING_MODELS = ("eq16", "applied")
+"""Where the QP's damping comes from (see :class:`OptimalStiffness`)."""
+
+
 class OptimalStiffness(StiffnessPolicyBase):
     """OS: stiffness from the N = 1 stiffness QP with the tank constraint.
 
@@ -38,6 +42,11 @@ class OptimalStiffness(StiffnessPolicyBase):
         env: the environment; supplies ``params.qp`` and ``control_dt``.
         solver: solver registry name (``"exact"``, ``"qpsolvers"``, ``"qpsolvers:<backend>"``).
         solver_options: keyword options of the solver factory.
+        damping: the damping in the QP's interaction model and tank row: ``"eq16"`` (the paper,
+            ``d = 2 zeta sqrt(k_prev)``, unit mass) or ``"applied"`` (the diagonal of the damping the
+            controller applied last tick, ``obs["damping_prev"]``). The QP takes its damping as
+            ``2 zeta sqrt(k_prev)``, so ``"applied"`` passes ``k_prev = (d / (2 zeta))^2``; ``k_prev`` is
+            used for nothing else in eq. (17). Pair it with the environment's ``tank_damping="applied"``.
         **qp_overrides: fields of :class:`~vicbench.optimize.StiffnessQPParams`
             replacing the environment's values (ablations, e.g. ``Q=1000``).
     """
@@ -50,8 +59,12 @@ class OptimalStiffness(StiffnessPolicyBase):
         *,
         solver: str = "exact",
         solver_options: Mapping[str, Any] | None = None,
+        damping: str = "eq16",
         **qp_overrides: Any,
     ) -> None:
+        if damping not in DAMPING_MODELS:
+            raise ConfigError(f"OS: damping must be one of {DAMPING_MODELS}, got {damping!r}")
+        self.damping = damping
         params = qp_params(env)
         if qp_overrides:
             known = {f.name for f in dataclasses.fields(StiffnessQPParams)}
@@ -75,7 +88,11 @@ class OptimalStiffness(StiffnessPolicyBase):
     def act(self, obs: Observation) -> np.ndarray:
         """Solve the QP for this observation and return ``k`` [N/m], shape (3,)."""
         tank = float(np.asarray(obs["tank_energy"], dtype=np.float64).reshape(-1)[0])
-        res = self.solver.solve(obs["pos_error"], obs["vel"], obs["ref_force"], obs["stiffness_prev"], tank, self.dt)
+        if self.damping == "applied":
+            k_prev = np.square(np.asarray(obs["damping_prev"], dtype=np.float64) / (2.0 * self.params.damping_ratio))
+        else:
+            k_prev = obs["stiffness_prev"]
+        res = self.solver.solve(obs["pos_error"], obs["vel"], obs["ref_force"], k_prev, tank, self.dt)
         self.last_result = res
         c = self._counts
         c["decisions"] += 1
