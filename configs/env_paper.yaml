@@ -55,5 +55,6 @@ randomize_disturbances: false
 table_height_jitter: 0.003
 friction_jitter: 0.05
 torque_noise: 0.02
+tank_damping: eq16
 reward: {force: 1.0, position: 1.0, stiffness: 0.1, stop_penalty: 100.0, force_scale: 10.0,
   position_scale: 0.01}
