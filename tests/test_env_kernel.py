@@ -142,7 +142,7 @@ def test_episodes_are_bit_for_bit_the_same_in_this_and_another_process():
             }
         )
     assert runs[0] == runs[1]
-    res = subprocess.run([sys.executable, "-P", "-c", _EPISODE, "0.6"], capture_output=True, text=True, timeout=600)
+    res = subprocess.run([sys.executable, "-c", _EPISODE, "0.6"], capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout.strip().splitlines()[-1]) == runs[0]
 

@@ -324,7 +324,7 @@ def test_kernels_import_and_cache_when_numbas_cache_dir_is_not_writable(tmp_path
         """
     )
     env = {**os.environ, "NUMBA_CACHE_DIR": str(blocker / "numba")}
-    res = subprocess.run([sys.executable, "-P", "-c", script], env=env, capture_output=True, text=True, timeout=300)
+    res = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     expected = EnergyTank(TankParams()).advance(np.full(3, 300.0), np.full(3, 0.01), np.full(3, 0.1), [10.0] * 3, 1e-3)
     assert float(res.stdout.strip()) == expected

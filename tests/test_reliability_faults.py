@@ -73,14 +73,14 @@ def _setup(tmp_path: Path, policies: list[str], seeds: int = 2) -> tuple[Path, d
     }
     suite = tmp_path / "suite.yaml"
     suite.write_text(yaml.safe_dump(doc))
-    # no empty entry (it would mean the working directory, where a source checkout shadows the installed package)
+    # the tests' own modules (the fake env) on the workers' path, then the caller's PYTHONPATH
     paths = [str(TESTS), *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
     return suite, env
 
 
 def _run(args: list[str], env: dict[str, str], cwd: Path, timeout: float = 240) -> subprocess.CompletedProcess[str]:
-    cmd = [sys.executable, "-P", "-m", "vicbench.cli", "run", "--no-progress", *args]
+    cmd = [sys.executable, "-m", "vicbench.cli", "run", "--no-progress", *args]
     return subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout)
 
 
@@ -141,7 +141,7 @@ def test_item5_sys_exit_in_act_in_process_gives_a_row_not_a_silent_end(tmp_path:
 def _start_sleepy(tmp_path: Path) -> tuple[subprocess.Popen[bytes], set[int], Path, dict[str, str], Path]:
     suite, env = _setup(tmp_path, ["plugins.py:Sleepy"], seeds=4)
     out = tmp_path / "run"
-    cmd = [sys.executable, "-P", "-m", "vicbench.cli", "run", "--no-progress", "--suite", str(suite), "--out", str(out),
+    cmd = [sys.executable, "-m", "vicbench.cli", "run", "--no-progress", "--suite", str(suite), "--out", str(out),
            "--workers", "2"]  # fmt: skip
     parent = subprocess.Popen(cmd, env=env, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120

@@ -96,7 +96,7 @@ def _headless_env() -> dict[str, str]:
 
 def test_item4_human_render_on_a_headless_machine_is_a_clear_error_not_a_dead_interpreter() -> None:
     done = subprocess.run(
-        [sys.executable, "-P", "-c", HEADLESS_HUMAN], env=_headless_env(), capture_output=True, text=True, timeout=120
+        [sys.executable, "-c", HEADLESS_HUMAN], env=_headless_env(), capture_output=True, text=True, timeout=120
     )
     assert done.returncode == 0, done.stderr
     assert "ALIVE" in done.stdout
@@ -105,7 +105,7 @@ def test_item4_human_render_on_a_headless_machine_is_a_clear_error_not_a_dead_in
 
 def test_item4_gymnasium_check_env_passes_without_skip_render_check_on_a_headless_machine() -> None:
     done = subprocess.run(
-        [sys.executable, "-P", "-c", CHECK_ENV], env=_headless_env(), capture_output=True, text=True, timeout=300
+        [sys.executable, "-c", CHECK_ENV], env=_headless_env(), capture_output=True, text=True, timeout=300
     )
     assert done.returncode == 0, done.stderr
     assert "MODES ['rgb_array']" in done.stdout and "CHECKED" in done.stdout

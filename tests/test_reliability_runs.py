@@ -179,11 +179,11 @@ def test_item3_two_runs_on_one_folder_at_once_the_second_is_refused(
     )
     suite = _fake_suite_file(tmp_path, policies=[f"{policy}:Slow"], seeds=1)
     out = tmp_path / "run"
-    # no empty entry (it would mean the working directory, where a source checkout shadows the installed package)
+    # the tests' own modules (the fake env) on the workers' path, then the caller's PYTHONPATH
     paths = [str(TESTS), *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
     first = subprocess.Popen(
-        [sys.executable, "-P", "-m", "vicbench.cli", "run", "--suite", str(suite), "--out", str(out), "--no-progress"],
+        [sys.executable, "-m", "vicbench.cli", "run", "--suite", str(suite), "--out", str(out), "--no-progress"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
     )  # fmt: skip
     try:

@@ -82,7 +82,6 @@ def test_a_killed_run_resumes_from_its_checkpoint(tmp_path):
     out = tmp_path / "run"
     cmd = [
         sys.executable,
-        "-P",
         "-m",
         "vicbench.cli",
         *_args(out, 500, "--checkpoint-every", "100", "--eval-every", "250"),

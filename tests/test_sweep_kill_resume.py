@@ -51,11 +51,10 @@ def test_a_sigkilled_sweep_resumes_to_the_table_of_an_uninterrupted_run(tmp_path
     total = len(expand_sweep(load_sweep(sweep_file)).episodes)
     assert total == (2 + 1) * 2 * 2 * 2
     run_dir = tmp_path / "run"
-    # No empty entry: an empty PYTHONPATH element means the working directory (a source checkout there would
-    # shadow the installed package).
+    # the tests' own modules (the fake env) on the workers' path, then the caller's PYTHONPATH
     paths = [str(TESTS_DIR), *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
-    cmd = [sys.executable, "-P", "-m", "vicbench.cli", "run", "--sweep", str(sweep_file), "--out", str(run_dir)]
+    cmd = [sys.executable, "-m", "vicbench.cli", "run", "--sweep", str(sweep_file), "--out", str(run_dir)]
     proc = subprocess.Popen(
         [*cmd, "--workers", "2", "--no-progress"],
         env=env,

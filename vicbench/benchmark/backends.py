@@ -27,7 +27,6 @@ from __future__ import annotations
 import logging
 import os
 import sys
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -171,11 +170,6 @@ class RayBackend:
         if ray.is_initialized():
             return False
         kwargs: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING}
-        # Ray puts the driver's working directory first on its workers' sys.path (and runs them there): from
-        # a source checkout that would shadow the installed package (the repository's vicbench/ lacks its
-        # mapped subpackages), so the driver connects from a fresh, empty directory.
-        here = os.getcwd()
-        os.chdir(tempfile.mkdtemp(prefix="vicbench-ray-"))
         try:
             if self.address is not None:
                 ray.init(address=self.address, **kwargs)
@@ -192,8 +186,6 @@ class RayBackend:
         except Exception as exc:
             where = self.address or f"a local Ray with {self.workers} CPU(s)"
             raise VicbenchError(f"backend ray: cannot start or reach {where} ({type(exc).__name__}: {exc})") from exc
-        finally:
-            os.chdir(here)
         return True
 
     def run(

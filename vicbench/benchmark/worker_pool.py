@@ -151,11 +151,9 @@ class LocalProcessPool:
             "from vicbench.benchmark.worker_pool import _worker_main\n"
             f"_worker_main({to_child_r}, {to_parent_w}, {os.getpid()})"
         )
-        # -P: no working directory on the path, so a source checkout in the cwd never shadows the installed
-        # package the parent runs (e.g. the repository root holds vicbench/ without its mapped subpackages).
         try:
             proc = subprocess.Popen(
-                [sys.executable, "-P", "-c", code], pass_fds=(to_child_r, to_parent_w), stdin=subprocess.DEVNULL
+                [sys.executable, "-c", code], pass_fds=(to_child_r, to_parent_w), stdin=subprocess.DEVNULL
             )
         finally:
             os.close(to_child_r)
