@@ -28,8 +28,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from vicbench import __version__
 from vicbench.errors import ConfigError, VicbenchError
 
@@ -56,9 +54,13 @@ def _key_value(text: str) -> tuple[str, Any]:
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    from vicbench.config_loading import parse_yaml
+
     try:
-        return key.strip(), yaml.safe_load(value)
-    except yaml.YAMLError:
+        return key.strip(), parse_yaml(value, f"{key.strip()}={value}")
+    except ConfigError as exc:
+        if "not valid YAML" not in str(exc):  # a duplicate key or an alias bomb: refused
+            raise argparse.ArgumentTypeError(str(exc)) from None
         return key.strip(), value
 
 

@@ -10,6 +10,7 @@ dotted-key overrides on an existing config (``{"qp.k_min": [100, 100, 100]}``).
 from __future__ import annotations
 
 import dataclasses
+import stat
 import typing
 from collections.abc import Mapping
 from pathlib import Path
@@ -112,18 +113,160 @@ def override(config: T, overrides: Mapping[str, Any]) -> T:
         raise ConfigError(f"{type(config).__name__}: {exc}") from exc
 
 
-def load_yaml(path: str | Path, what: str | None = None) -> Any:
-    """Read a YAML file (UTF-8); an unreadable file or a syntax error raises :class:`ConfigError` naming it.
+MAX_YAML_BYTES: int = 4 * 1024 * 1024
+"""Largest YAML file :func:`load_yaml` reads (4 MiB); configuration files are a few kB."""
+
+MAX_YAML_ALIAS_NODES: int = 10_000
+"""Most nodes that aliases (``*name``) may copy into one YAML document: anchors for sharing a
+block are fine, a "billion laughs" (aliases of aliases, 10^9 nodes from a few lines) is refused."""
+
+MAX_YAML_DEPTH: int = 64
+"""Deepest nesting of mappings and sequences (aliases expanded) in one YAML document."""
+
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+_BaseLoader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _StrictLoader(_BaseLoader):  # type: ignore[misc, valid-type]
+    """PyYAML's safe loader, refusing a key given twice in one mapping (the last would silently win)."""
+
+    where: str = "YAML"
+    paths: dict[int, str]
+
+    def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == _MERGE_TAG:
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # unhashable: the base constructor reports it
+                    continue
+                line = key_node.start_mark.line + 1
+                if first is not None:
+                    parent = self.paths.get(id(node), "")
+                    text = key_node.value if isinstance(key_node, yaml.ScalarNode) else str(key)
+                    name = f"{parent}.{text}" if parent else text
+                    raise ConfigError(
+                        f"{self.where}: duplicate key {name!r} on lines {first} and {line} "
+                        "(each key may appear once in a mapping; remove one)"
+                    )
+                seen[key] = line
+        return super().construct_mapping(node, deep=deep)
+
+
+def _check_node_budget(root: Any, where: str) -> dict[int, str]:
+    """Refuse a document whose aliases expand beyond the budgets; return each mapping's dotted path.
+
+    Walks the composed node graph (an alias is a shared node, so the graph is as
+    small as the text) once, computing each collection's expanded size and depth
+    with memoisation: bounded work whatever the aliases would expand to.
+    """
+    size: dict[int, int] = {}
+    depth: dict[int, int] = {}
+    paths: dict[int, str] = {}
+    scalars: set[int] = set()
+    open_nodes: set[int] = set()
+    stack: list[tuple[Any, str, bool]] = [(root, "", False)]
+    while stack:
+        node, path, leaving = stack.pop()
+        nid = id(node)
+        if isinstance(node, yaml.MappingNode):
+            items = [n for pair in node.value for n in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            items = node.value
+        else:
+            scalars.add(nid)
+            continue
+        if leaving:
+            open_nodes.discard(nid)
+            total, deepest = 1, 0
+            for child in items:
+                cid = id(child)
+                if cid in size:
+                    total += size[cid]
+                    deepest = max(deepest, depth[cid])
+                else:  # a scalar
+                    scalars.add(cid)
+                    total += 1
+                    deepest = max(deepest, 1)
+            size[nid], depth[nid] = total, deepest + 1
+            if deepest + 1 > MAX_YAML_DEPTH:
+                raise ConfigError(f"{where}: nested deeper than {MAX_YAML_DEPTH} levels (at {path or 'the top'})")
+            continue
+        if nid in size:
+            continue
+        if nid in open_nodes:
+            raise ConfigError(f"{where}: a recursive alias (an anchor used inside itself, at {path or 'the top'})")
+        open_nodes.add(nid)
+        stack.append((node, path, True))
+        if isinstance(node, yaml.MappingNode):
+            paths.setdefault(nid, path)
+            for key_node, value_node in reversed(node.value):
+                if isinstance(value_node, yaml.CollectionNode) and id(value_node) not in size:
+                    key = key_node.value if isinstance(key_node, yaml.ScalarNode) else "?"
+                    stack.append((value_node, f"{path}.{key}" if path else str(key), False))
+                if isinstance(key_node, yaml.CollectionNode) and id(key_node) not in size:
+                    stack.append((key_node, path, False))
+        else:
+            for i in range(len(items) - 1, -1, -1):
+                child = items[i]
+                if isinstance(child, yaml.CollectionNode) and id(child) not in size:
+                    stack.append((child, f"{path}[{i}]", False))
+    copied = size.get(id(root), 1) - len(size) - len(scalars)
+    if copied > MAX_YAML_ALIAS_NODES:
+        raise ConfigError(
+            f"{where}: its aliases (*name) would copy {copied} nodes, more than the {MAX_YAML_ALIAS_NODES} allowed "
+            '(a "billion laughs" document); write the values out or use fewer aliases'
+        )
+    return paths
+
+
+def parse_yaml(text: str, where: str = "YAML") -> Any:
+    """Parse one YAML document with the safe loader; every problem is a :class:`ConfigError` naming ``where``.
+
+    Refused: a syntax error, a key given twice in one mapping (naming the key and
+    both lines), aliases expanding to more than :data:`MAX_YAML_ALIAS_NODES` copied
+    nodes, nesting deeper than :data:`MAX_YAML_DEPTH`, and recursive aliases.
+    """
+    loader = _StrictLoader(text)
+    loader.where = where
+    try:
+        root = loader.get_single_node()
+        if root is None:
+            return None
+        loader.paths = _check_node_budget(root, where)
+        return loader.construct_document(root)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{where}: not valid YAML ({exc})") from exc
+    except RecursionError:
+        raise ConfigError(f"{where}: nested too deeply") from None
+    finally:
+        loader.dispose()
+
+
+def load_yaml(path: str | Path, what: str | None = None, max_bytes: int = MAX_YAML_BYTES) -> Any:
+    """Read a YAML file (UTF-8); every problem raises :class:`ConfigError` naming the file.
 
     ``what`` names the file's role in the message (``"suite 'x.yaml'"``, ``"--config 'fit.yaml'"``).
+    Beyond :func:`parse_yaml`'s checks, the file must be a regular file of at most
+    ``max_bytes`` (:data:`MAX_YAML_BYTES`) bytes of UTF-8 text.
     """
     path = Path(path)
     where = what or str(path)
     try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{where}: not valid YAML ({exc})") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{where}: not UTF-8 text ({exc}); YAML files must be UTF-8") from exc
+        if not stat.S_ISREG(path.stat().st_mode):  # a FIFO or a device would block or never end
+            raise ConfigError(f"{where}: not a regular file")
+        with path.open("rb") as fh:
+            data = fh.read(max_bytes + 1)
     except OSError as exc:
         raise ConfigError(f"{where}: cannot read ({exc})") from exc
+    if len(data) > max_bytes:
+        raise ConfigError(f"{where}: larger than {max_bytes} bytes, too large for a configuration file")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{where}: not UTF-8 text ({exc}); YAML files must be UTF-8") from exc
+    return parse_yaml(text, where)
