@@ -51,6 +51,11 @@ the last linear piece exactly.
   row cannot be met): ``k = k_min``, whose port power is exactly zero, so the
   tank cannot lose energy whatever the robot does (the QP's "depleted" answer).
 
+The row is built from the observation before the wrapped policy sees it, so
+a policy writing into its observation cannot change what the shield enforces;
+a proposal that is not three finite numbers within the action bounds is the
+policy's error (:class:`~vicbench.errors.PolicyError`), shielded or not.
+
 ``tests/test_shield.py`` checks ``T >= eps`` at every tick under random
 proposals and under the tank-draining adversary (``k = k_max`` where
 ``e_j xd_j < 0``, else ``k_min``) on the nominal and disturbed tasks, with one
@@ -65,7 +70,8 @@ from typing import Any
 import numpy as np
 
 from vicbench.errors import ConfigError, PolicyError
-from vicbench.policies.env_access import control_dt, qp_params
+from vicbench.policies.checked import BOUND_TOLERANCE
+from vicbench.policies.env_access import action_bounds, control_dt, qp_params
 from vicbench.policies.protocol import Observation, StiffnessPolicy
 
 __all__ = [
@@ -269,6 +275,8 @@ class ShieldedPolicy:
         self.reserve = float(reserve)
         self.mass = float(mass)
         self._k_max = np.array(qp.k_max, dtype=np.float64)
+        self._low, self._high = action_bounds(env)
+        self._slack = BOUND_TOLERANCE * np.maximum(1.0, np.maximum(np.abs(self._low), np.abs(self._high)))
         self.name = f"{getattr(policy, 'name', type(policy).__name__)}{SHIELD_SUFFIX}"
         self._clear()
 
@@ -284,7 +292,15 @@ class ShieldedPolicy:
         self._clear()
 
     def act(self, obs: Observation) -> np.ndarray:
-        """The wrapped policy's proposal, projected when it violates the tank row."""
+        """The wrapped policy's proposal, projected when it violates the tank row.
+
+        The row is built from ``obs`` *before* the wrapped policy sees it, so a policy
+        that writes into its observation (``obs["tank_energy"][:] = 100``, an in-place
+        normalisation) cannot change what the shield enforces. A proposal that is not
+        three finite numbers within the action bounds is the policy's error
+        (:class:`PolicyError`), exactly as without the shield: the shield never hides it.
+        """
+        row = tank_row(obs, self.env, self.reserve, self.mass)
         raw = self.policy.act(obs)
         try:
             proposal = np.asarray(raw, dtype=np.float64)
@@ -292,7 +308,13 @@ class ShieldedPolicy:
             raise PolicyError(f"shield: the wrapped policy returned {type(raw).__name__}, not numbers") from exc
         if proposal.shape != (3,) or not np.all(np.isfinite(proposal)):
             raise PolicyError(f"shield: the wrapped policy returned {proposal.tolist()!r}, not 3 finite numbers")
-        k = project_onto_tank_set(proposal, tank_row(obs, self.env, self.reserve, self.mass), self._k_max)
+        if np.any(proposal < self._low - self._slack) or np.any(proposal > self._high + self._slack):
+            raise PolicyError(
+                f"shield: the wrapped policy returned {proposal.tolist()} N/m outside the action bounds "
+                f"[{self._low.tolist()}, {self._high.tolist()}] (the shield projects passive proposals, "
+                "it does not repair broken ones)"
+            )
+        k = project_onto_tank_set(proposal, row, self._k_max)
         self._decisions += 1
         if k is not proposal:
             change = float(np.linalg.norm(k - proposal))
