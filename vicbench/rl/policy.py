@@ -42,7 +42,13 @@ class SB3Policy(StiffnessPolicyBase):
         p = Path(path)
         if not p.is_file() and not p.with_suffix(".zip").is_file():
             raise ConfigError(f"path: no stable-baselines3 model at {p}")
-        self.model = getattr(sb3, algo).load(str(p), device="cpu")
+        try:
+            self.model = getattr(sb3, algo).load(str(p), device="cpu")
+        except Exception as exc:  # sb3 raises TypeError, KeyError, ValueError... for a file of another algorithm
+            raise ConfigError(
+                f"path: {str(p)!r} cannot be loaded as a stable-baselines3 {algo} model "
+                f"({type(exc).__name__}: {exc}); was it saved by another algorithm (algo=...)?"
+            ) from exc
         self.deterministic = bool(deterministic)
         self._low, self._high = action_bounds(env)
 
@@ -86,10 +92,18 @@ class TrainedPolicy(StiffnessPolicyBase):
         p = shipped_model_path() if path is None else Path(path)
         if not p.is_file():
             raise ConfigError(f"RL: no model at {str(p)!r} (train one with `vicbench train`)")
+        from vicbench.rl.config import TrainConfig
+
         meta = load_model_config(p)
         if meta.get("obs_scales") != OBS_SCALES:
             raise ConfigError(f"RL: {str(p)!r} was trained with other observation scales than this vicbench's")
-        trained = int(meta["train_config"]["decision_every"])
+        if meta.get("algo") not in ALGORITHMS:
+            raise ConfigError(f"RL: {str(p)!r}: model.json 'algo' must be one of {ALGORITHMS}, got {meta.get('algo')!r}")
+        try:
+            train_config = TrainConfig.from_dict(meta["train_config"])
+        except (ConfigError, TypeError, ValueError, AttributeError) as exc:
+            raise ConfigError(f"RL: {str(p)!r}: model.json 'train_config' is not valid ({exc})") from exc
+        trained = train_config.decision_every
         params = getattr(getattr(env, "unwrapped", env), "params", None)
         here = int(getattr(params, "decision_every", 1))
         if trained % here:

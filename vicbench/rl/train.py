@@ -18,6 +18,7 @@ checkpoint by the killed run are dropped, so no row mixes two histories.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -32,7 +33,8 @@ from typing import Any
 import numpy as np
 
 import vicbench
-from vicbench.errors import ConfigError
+from vicbench.errors import ConfigError, VicbenchError
+from vicbench.folder_lock import lock_folder
 from vicbench.io_atomic import atomic_write_bytes, atomic_write_text
 from vicbench.rl.config import EVAL_SEED_BASE, TrainConfig
 from vicbench.rl.evaluation import EVAL_COLUMNS, evaluate, summarize
@@ -128,6 +130,28 @@ def load_model_config(path: str | Path) -> dict[str, Any]:
     return data
 
 
+def _state_problem(state: Any) -> str:
+    """What is wrong with a checkpoint's ``state.json`` document ("" when nothing)."""
+    if not isinstance(state, dict):
+        return f"expected a JSON object, got {type(state).__name__}"
+    steps = state.get("steps")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+        return f"'steps' must be an integer >= 0, got {steps!r}"
+    wall = state.get("wall_s", 0.0)
+    if isinstance(wall, bool) or not isinstance(wall, (int, float)) or not 0.0 <= wall < math.inf:
+        return f"'wall_s' must be a number of seconds >= 0, got {wall!r}"
+    files = state.get("files")
+    if not isinstance(files, dict) or "model" not in files:
+        return f"'files' must be an object naming the 'model' file, got {files!r}"
+    expected = {"model": f"model-{steps}.zip", "replay": f"replay-{steps}.pkl"}
+    for key, name in files.items():
+        if key not in expected:
+            return f"'files' has an unknown entry {key!r} (expected 'model' and, for SAC/TD3, 'replay')"
+        if name != expected[key]:
+            return f"'files.{key}' must be {expected[key]!r} (a plain name inside checkpoint/), got {name!r}"
+    return ""
+
+
 class _Run:
     """The mutable state of one training session: files, evaluation rows, progress."""
 
@@ -149,21 +173,49 @@ class _Run:
 
     # -- files ----------------------------------------------------------------
     def state(self) -> dict[str, Any] | None:
+        """The checkpoint's ``state.json``, checked: ``None`` when there is none yet.
+
+        Its file names must be exactly the ones :meth:`checkpoint` writes for its step
+        count (``model-<steps>.zip``, ``replay-<steps>.pkl``): plain names inside
+        ``checkpoint/``, so a crafted state can make train read or delete nothing else.
+        """
+        if self.ckpt.is_symlink() or (self.ckpt.exists() and not self.ckpt.is_dir()):
+            raise ConfigError(
+                f"checkpoint: {str(self.ckpt)!r} is not a folder of this run (a link or a file); "
+                "remove it to start over"
+            )
         path = self.ckpt / "state.json"
-        if not path.is_file():
+        if not path.exists() and not path.is_symlink():
             return None
+        fix = f"delete {str(self.ckpt)!r} to start over"
+        if path.is_symlink() or not path.is_file():
+            raise ConfigError(f"checkpoint: {str(path)!r} is not a regular file; {fix}")
         try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ConfigError(f"checkpoint: cannot read {str(path)!r} ({exc}); delete it to start over") from exc
+            state = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ConfigError(f"checkpoint: cannot read {str(path)!r} ({exc}); {fix}") from exc
+        problem = _state_problem(state)
+        if problem:
+            raise ConfigError(f"checkpoint: {str(path)!r} is malformed ({problem}); {fix}")
+        for name in state["files"].values():
+            member = self.ckpt / name
+            if member.is_symlink() or not member.is_file():
+                raise ConfigError(f"checkpoint: {str(path)!r} names {name!r}, which is missing or not a file; {fix}")
+        return dict(state)
 
     def load_rows(self, up_to: int) -> None:
         if not self.eval_path.is_file():
             return
-        with self.eval_path.open(newline="", encoding="utf-8") as fh:
-            for row in csv.DictReader(fh):
-                if int(row["steps"]) <= up_to:
-                    self.rows.append(row)
+        try:
+            with self.eval_path.open(newline="", encoding="utf-8") as fh:
+                for row in csv.DictReader(fh):
+                    if int(row["steps"]) <= up_to:
+                        self.rows.append(row)
+        except (OSError, UnicodeDecodeError, csv.Error, KeyError, TypeError, ValueError) as exc:
+            raise ConfigError(
+                f"train: cannot read {str(self.eval_path)!r} ({type(exc).__name__}: {exc}); "
+                "delete it to resume without the earlier evaluations"
+            ) from exc
 
     def write_rows(self) -> None:
         buf = io.StringIO()
@@ -190,8 +242,8 @@ class _Run:
             atomic_write_bytes(self.ckpt / files["replay"], rb.getvalue())
         state = {"steps": steps, "wall_s": self.wall(), "files": files, "config": self.config.to_dict()}
         atomic_write_text(self.ckpt / "state.json", json.dumps(state, indent=2))
-        if old:
-            for name in old.get("files", {}).values():
+        if old:  # names checked by state(): plain names inside checkpoint/
+            for name in old["files"].values():
                 if name not in files.values():
                     (self.ckpt / name).unlink(missing_ok=True)
 
@@ -251,25 +303,52 @@ def _callback(run: _Run) -> Any:
     return Periodic()
 
 
+_WORKER_DIED = (EOFError, BrokenPipeError, ConnectionResetError)
+"""What stable-baselines3's ``SubprocVecEnv`` raises when an environment worker process died."""
+
+
 def train(config: TrainConfig, out: str | Path, *, progress: bool = True, command: str = "") -> TrainResult:
     """Train (or resume training) ``config`` into the run directory ``out`` (module docstring).
 
+    The folder is locked for the whole session (``.vicbench.lock``): a second train on
+    the same ``out`` is refused while this one runs.
+
     Raises:
-        ConfigError: ``out`` holds a run with a different config, or a broken checkpoint.
+        ConfigError: ``out`` is a file, cannot be written, is in use by another train,
+            holds a run with a different config, or a broken checkpoint.
+        VicbenchError: an environment worker process died (the last checkpoint is kept).
     """
+    _sb3()
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out: {str(out)!r} is an existing file, not a training folder; choose another --out")
+    with lock_folder(out, "--out", "vicbench train"):
+        try:
+            return _train_locked(config, out, progress, command)
+        except _WORKER_DIED as exc:
+            raise VicbenchError(
+                f"train: an environment worker process died ({type(exc).__name__}: {exc}); "
+                f"the last checkpoint in {str(out / 'checkpoint')!r} is kept: rerun the same command to resume"
+            ) from exc
+        except OSError as exc:
+            raise ConfigError(f"train: cannot write in {str(out)!r} ({exc.strerror or exc})") from exc
+
+
+def _train_locked(config: TrainConfig, out: Path, progress: bool, command: str) -> TrainResult:
     import torch
 
     sb3 = _sb3()
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     cfg_path = out / "config.json"
     if cfg_path.is_file():
         try:
             saved = json.loads(cfg_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise ConfigError(f"train: cannot read {str(cfg_path)!r} ({exc})") from exc
         if saved != config.to_dict():
-            diff = sorted(k for k in set(saved) | set(config.to_dict()) if saved.get(k) != config.to_dict().get(k))
+            new = config.to_dict()
+            if not isinstance(saved, dict):
+                saved = {}
+            diff = sorted(k for k in set(saved) | set(new) if saved.get(k) != new.get(k))
             raise ConfigError(
                 f"train: {str(out)!r} holds a run with a different config (differs in {diff}); "
                 "use another --out or the same arguments to resume"
@@ -280,13 +359,12 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
     run = _Run(config, out, progress)
     state = run.state()
     vec = _vec_env(config)
+    failure: BaseException | None = None
     try:
         cls = getattr(sb3, _ALGO_CLASS[config.algo])
         if state is not None:
             files = state["files"]
-            model = cls.load(str(run.ckpt / files["model"]), env=vec, device="cpu")
-            if "replay" in files:
-                model.load_replay_buffer(str(run.ckpt / files["replay"]))
+            model = _load_checkpoint(cls, run.ckpt, files, vec)
             resumed = int(state["steps"])
             run.wall_before = float(state.get("wall_s", 0.0))
             run.load_rows(resumed)
@@ -306,10 +384,13 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
             run.rows = [r for r in run.rows if int(r["steps"]) != int(model.num_timesteps)]
             run.evaluate(model)
         final = run.last_summary
+    except BaseException as exc:
+        failure = exc
+        raise
     finally:
         if run.bar is not None:
             run.bar.close()
-        vec.close()
+        _close_vec(vec, failure)
     buf = io.BytesIO()
     model.save(buf)
     model_path = out / "model.zip"
@@ -335,6 +416,49 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
     probe.close()
     atomic_write_text(out / "model.json", json.dumps(meta, indent=2, default=float))
     return TrainResult(model_path, int(model.num_timesteps), run.wall(), resumed, final)
+
+
+def _close_vec(vec: Any, failure: BaseException | None) -> None:
+    """Close the environments; after a worker died, end the others instead of waiting for them.
+
+    (``SubprocVecEnv.close`` would wait forever for the answers the surviving workers already gave.)
+    """
+    if not isinstance(failure, _WORKER_DIED):
+        vec.close()
+        return
+    processes = list(getattr(vec, "processes", ()))
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.kill()
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.join(timeout=30)
+    for remote in getattr(vec, "remotes", ()):
+        with contextlib.suppress(Exception):
+            remote.close()
+
+
+def _load_checkpoint(cls: Any, ckpt: Path, files: dict[str, str], vec: Any) -> Any:
+    """The checkpoint's model (and replay buffer); a damaged file is a :class:`ConfigError` naming it."""
+    fix = f"delete {str(ckpt)!r} to start over"
+    try:
+        model = cls.load(str(ckpt / files["model"]), env=vec, device="cpu")
+    except _WORKER_DIED:
+        raise
+    except Exception as exc:
+        raise ConfigError(
+            f"checkpoint: cannot load {str(ckpt / files['model'])!r} as a {cls.__name__} model "
+            f"({type(exc).__name__}: {exc}); {fix}"
+        ) from exc
+    if "replay" in files:
+        try:
+            model.load_replay_buffer(str(ckpt / files["replay"]))
+        except Exception as exc:
+            raise ConfigError(
+                f"checkpoint: cannot load the replay buffer {str(ckpt / files['replay'])!r} "
+                f"({type(exc).__name__}: {exc}); {fix}"
+            ) from exc
+    return model
 
 
 def _params_dict(params: Any) -> dict[str, Any]:
