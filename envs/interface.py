@@ -1,10 +1,10 @@
 """The environments' interface, declared once: conditions, observation keys, and the env's string options.
 
 * :data:`CONDITIONS` drives the registered Gymnasium ids (``vicbench.ENV_IDS``),
-  the env's ``condition`` check, the dm_control loader and the README table.
+  the env's ``condition`` check, the dm_control loader and the table in docs/environments.md.
 * :data:`OBSERVATION` drives the observation space (:func:`observation_bounds`,
   :func:`observation_space`), the RL scaling (:func:`rl_scales`, the RL vector's
-  keys and factors) and the README table; a test checks that the observation the
+  keys and factors) and the table in docs/environments.md; a test checks that the observation the
   env returns has exactly these keys, shapes and bounds.
 * The episode record's fields are declared beside the record
   (:data:`vicbench.episode_record.RECORD_FIELDS`), where the metrics read them.
@@ -209,7 +209,7 @@ def _fmt_bound(value: Bound) -> str:
 
 
 def observation_markdown() -> str:
-    """The README's observation table (a test keeps the README in sync)."""
+    """The observation table of docs/environments.md (a test keeps the page in sync)."""
     lines = ["| key | shape | unit | range | RL scale | meaning |", "|---|---|---|---|---|---|"]
     for o in OBSERVATION:
         scale = "-" if o.rl_scale is None else f"{o.rl_scale:g}"
@@ -222,7 +222,7 @@ def observation_markdown() -> str:
 
 
 def conditions_markdown() -> str:
-    """The README's conditions table (a test keeps the README in sync)."""
+    """The conditions table of docs/environments.md (a test keeps the page in sync)."""
     lines = ["| condition | environment id | what |", "|---|---|---|"]
     lines += [f"| `{c.name}` | `{c.env_id}` | {c.description} |" for c in CONDITIONS]
     return "\n".join(lines)

@@ -27,20 +27,21 @@ from vicbench.optimize import DampingModel
 from vicbench.policies import make_policy
 from vicbench.rl import OBS_SCALES, make_rl_env, rl_observation_vector
 
-README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+ENVIRONMENTS_DOC = (Path(__file__).resolve().parents[1] / "docs/environments.md").read_text()
 
 
-def _readme_block(tag: str) -> str:
-    start = README.index(f"<!-- {tag} table")
-    return README[README.index("\n", start) + 1 : README.index(f"<!-- end of {tag} table -->")].strip()
+def _doc_block(tag: str) -> str:
+    start = ENVIRONMENTS_DOC.index(f"<!-- {tag} table")
+    end = ENVIRONMENTS_DOC.index(f"<!-- end of {tag} table -->")
+    return ENVIRONMENTS_DOC[ENVIRONMENTS_DOC.index("\n", start) + 1 : end].strip()
 
 
 @pytest.mark.parametrize(
     ("tag", "generate"),
     [("observation", observation_markdown), ("conditions", conditions_markdown), ("record", record_markdown)],
 )
-def test_readme_tables_are_the_generated_ones(tag, generate) -> None:
-    assert _readme_block(tag) == generate().strip()
+def test_environments_doc_tables_are_the_generated_ones(tag, generate) -> None:
+    assert _doc_block(tag) == generate().strip()
 
 
 def test_conditions_drive_the_registered_ids_everywhere() -> None:

@@ -107,12 +107,12 @@ def test_hs_exceeds_f_max_under_the_table_lift_and_ls_does_not():
     assert math.isfinite(hs["peak_force"]) and hs["peak_force"] > 60.0
 
 
-def test_readme_metrics_table_is_the_generated_one():
+def test_environments_doc_metrics_table_is_the_generated_one():
     from vicbench.metrics import metrics_markdown
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    start = readme.index("<!-- metrics table")
-    block = readme[readme.index("\n", start) + 1 : readme.index("<!-- end of metrics table -->")]
+    doc = (Path(__file__).resolve().parents[1] / "docs/environments.md").read_text()
+    start = doc.index("<!-- metrics table")
+    block = doc[doc.index("\n", start) + 1 : doc.index("<!-- end of metrics table -->")]
     assert block.strip() == metrics_markdown().strip()
 
 

@@ -395,8 +395,8 @@ def test_item12_sb3_loads_only_the_named_file_and_warns_that_models_are_pickles(
         make_policy("SB3", env)
     with pytest.raises(VicbenchError, match=r"loading .*agent\.zip. failed .*runs code stored in the file"):
         make_policy("SB3", env, path=str(tmp_path / "agent.zip"))
-    readme = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
-    assert "zip of pickles" in readme and "runs code stored in it" in readme
+    doc = (Path(__file__).parents[1] / "docs/policies.md").read_text(encoding="utf-8")
+    assert "zip of pickles" in doc and "runs code stored in it" in doc
 
 
 # -- fuzz ---------------------------------------------------------------------------------------------

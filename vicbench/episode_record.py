@@ -59,7 +59,7 @@ RECORD_FIELDS: tuple[RecordField, ...] = (
     RecordField("torque_saturated", (), "b", "1", False, "some arm joint torque was saturated"),
 )
 """The per-tick arrays, declared once: they drive the record's validation, its file's units header, the
-environment's allocation (:func:`allocate_record`) and the README table (:func:`record_markdown`)."""
+environment's allocation (:func:`allocate_record`) and the table in docs/environments.md (:func:`record_markdown`)."""
 
 _DTYPES = {"f": np.float64, "i": np.int64, "b": np.bool_}
 
@@ -74,7 +74,7 @@ def allocate_record(n: int) -> dict[str, np.ndarray]:
 
 
 def record_markdown() -> str:
-    """The README's episode-record table (a test keeps the README in sync)."""
+    """The episode-record table of docs/environments.md (a test keeps the page in sync)."""
     lines = ["| field | shape | unit | meaning |", "|---|---|---|---|"]
     for f in RECORD_FIELDS:
         shape = "(N,)" if not f.shape else f"(N, {', '.join(str(s) for s in f.shape)})"

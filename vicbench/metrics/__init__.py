@@ -8,7 +8,7 @@ Usage::
     print(values["force_rmse_z"], values["wiped_fraction"])
 
 :data:`METRICS` lists every metric with unit and definition
-(:func:`metrics_markdown` renders it for the README). Contents:
+(:func:`metrics_markdown` renders it for docs/environments.md). Contents:
 
 * :mod:`~vicbench.metrics.table` - the declared metric table.
 * :mod:`~vicbench.metrics.compute` - :func:`compute_metrics`.

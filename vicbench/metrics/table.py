@@ -2,7 +2,7 @@
 
 :data:`METRICS` is the single source of truth for what
 :func:`~vicbench.metrics.compute.compute_metrics` returns (same names, same
-order), for the columns of the results tables and for the README's metric
+order), for the columns of the results tables and for the metric
 table (:func:`metrics_markdown`). Notation used in the definitions:
 
 * ``i`` runs over the N control ticks of the record, ``Δt_i = t_{i+1} - t_i``
@@ -158,7 +158,7 @@ def metric_names() -> tuple[str, ...]:
 
 
 def metrics_markdown() -> str:
-    """The metric table as GitHub markdown (for the README): name, unit, definition."""
+    """The metric table as GitHub markdown (for docs/environments.md): name, unit, definition."""
     lines = ["| metric | unit | definition |", "|---|---|---|"]
     for m in METRICS:
         definition = m.definition.replace("|", "\\|")

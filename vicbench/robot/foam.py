@@ -63,7 +63,7 @@ __all__ = ["SPONGE_PRESETS", "FoamContact", "FoamLaw", "FoamMaterial", "drop_res
 
 @dataclass(frozen=True)
 class FoamMaterial:
-    """Measured properties of the pad's foam (see the README's contact section for the sources).
+    """Measured properties of the pad's foam (sources: docs/contact.md).
 
     Attributes:
         plateau_stress: ``sigma_p`` of the law, Pa, chosen so that the stress at 40 % compression equals the
@@ -353,7 +353,7 @@ def drop_restitution(law: FoamLaw, mass: float, speed: float, gravity: float = 0
 
 
 SPONGE_PRESETS: dict[str, tuple[FoamMaterial, float]] = {
-    # name: (material, free thickness h in m); sources and arithmetic in the README's contact section.
+    # name: (material, free thickness h in m); sources and arithmetic in docs/contact.md.
     "sponge": (FoamMaterial.from_cld40(2800.0, 25.0, hysteresis=0.35, ball_rebound=0.55), 0.03),
     "stiff_pad": (FoamMaterial.from_cld40(5000.0, 40.0, hysteresis=0.25, ball_rebound=0.60), 0.02),
     "soft_foam": (FoamMaterial.from_cld40(1500.0, 20.0, hysteresis=0.40, ball_rebound=0.50), 0.04),
