@@ -157,11 +157,13 @@ def _suite_from_args(args: argparse.Namespace) -> Any:
         changes["seeds"] = args.seeds
     if args.workers is not None:
         changes["workers"] = args.workers
-    if args.env_kwarg:
-        changes["env_kwargs"] = {**suite.env_kwargs, **dict(args.env_kwarg)}
     if args.no_figures:
         changes["figures"] = False
-    return suite.replace(**changes) if changes else suite
+    if changes:
+        suite = suite.replace(**changes)
+    if args.env_kwarg:  # the user's values win over the suite's, ``params`` merged key by key
+        suite = suite.with_env_kwargs(dict(args.env_kwarg))
+    return suite
 
 
 def _backend_from_args(args: argparse.Namespace, suite: Any) -> Any:

@@ -4,7 +4,9 @@
 mapping, as read from YAML: nested dataclass fields take nested mappings,
 sequences become tuples, and a key that is not a field fails with an error
 naming the dotted path and listing the valid keys. :func:`override` applies
-dotted-key overrides on an existing config (``{"qp.k_min": [100, 100, 100]}``).
+dotted-key overrides on an existing config (``{"qp.k_min": [100, 100, 100]}``);
+:func:`merge_params` / :func:`merge_env_kwargs` merge two layers of env
+``params`` (a condition's defaults and a user's values) key by key.
 """
 
 from __future__ import annotations
@@ -75,41 +77,138 @@ def from_mapping(cls: type[T], mapping: Mapping[str, Any], path: str = "") -> T:
         raise ConfigError(f"{path or cls.__name__}: {exc}") from exc
 
 
+def flatten_overrides(values: Mapping[str, Any], where: str = "params") -> dict[str, Any]:
+    """The dotted-key form of a mapping of nested and/or dotted overrides.
+
+    ``{"scene": {"sponge": {"thickness": 0.06}}, "qp.eps": 0.5}`` becomes
+    ``{"scene.sponge.thickness": 0.06, "qp.eps": 0.5}``; an empty mapping sets nothing; a key given twice
+    (``"a.b"`` and ``{"a": {"b": ...}}``) raises :class:`ConfigError` naming it.
+    """
+    out: dict[str, Any] = {}
+
+    def walk(prefix: str, mapping: Mapping[Any, Any]) -> None:
+        for k, v in mapping.items():
+            if not isinstance(k, str) or not k:
+                at = f" under {prefix}" if prefix else ""
+                raise ConfigError(f"{where}: keys{at} must be non-empty strings, got {k!r}")
+            key = f"{prefix}.{k}" if prefix else k
+            if isinstance(v, Mapping):
+                walk(key, v)
+            elif key in out:
+                raise ConfigError(f"{where}: {key} is given twice (once dotted, once nested)")
+            else:
+                out[key] = v
+
+    walk("", values)
+    return out
+
+
+def _unflatten(flat: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        *heads, last = key.split(".")
+        node = out
+        for h in heads:
+            node = node.setdefault(h, {})
+        node[last] = value
+    return out
+
+
+def params_overrides(params: Any, where: str = "params") -> dict[str, Any]:
+    """Flat dotted-key overrides of an env ``params`` value: ``None`` (none), a YAML file path (its content) or a
+    mapping (nested and/or dotted keys). A dataclass instance raises :class:`ConfigError` (it is complete, not
+    a set of overrides)."""
+    if params is None:
+        return {}
+    if isinstance(params, (str, Path)):
+        data = load_yaml(params, f"{where} {str(params)!r}")
+        if data is None:
+            return {}
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{where} {str(params)!r}: expected a mapping of parameters, got {type(data).__name__}")
+        return flatten_overrides(data, f"{where} {str(params)!r}")
+    if isinstance(params, Mapping):
+        return flatten_overrides(params, where)
+    raise ConfigError(f"{where}: expected a YAML path or a mapping of overrides, got {type(params).__name__}")
+
+
+def merge_params(base: Any, over: Any, where: str = "params") -> Any:
+    """Key-by-key merge of two env ``params`` values, ``over``'s value winning per key.
+
+    Each side is ``None``, a YAML file path, a mapping of (nested and/or dotted) overrides, or a complete params
+    dataclass. ``None`` on either side returns the other unchanged (a path stays a path); a dataclass ``over`` is
+    complete and wins whole; a dataclass ``base`` gets ``over``'s overrides applied (:func:`override`); otherwise
+    the result is the flat dotted-key mapping of both (a file's content inlined), where a key of ``over`` also
+    replaces ``base``'s values below it (``scene.sponge`` replaces ``scene.sponge.thickness``).
+    """
+    if over is None:
+        return base
+    if base is None:
+        return over
+    if dataclasses.is_dataclass(over) and not isinstance(over, type):
+        return over
+    if dataclasses.is_dataclass(base) and not isinstance(base, type):
+        return override(base, params_overrides(over, where))
+    merged = params_overrides(base, where)
+    for key, value in params_overrides(over, where).items():
+        for k in [k for k in merged if k.startswith(key + ".")]:
+            del merged[k]
+        merged[key] = value
+    return merged
+
+
+def merge_env_kwargs(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``gym.make`` keyword arguments ``over`` merged over ``base``: ``over`` wins per key, and ``params`` merge
+    key by key (:func:`merge_params`). Returns a fresh dict (values deep-copied)."""
+    import copy
+
+    out = copy.deepcopy(dict(base))
+    for key, value in over.items():
+        if key == "params":
+            out[key] = merge_params(out.get(key), copy.deepcopy(value), "params")
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
 def override(config: T, overrides: Mapping[str, Any]) -> T:
-    """Return ``config`` with dotted-key overrides applied (``"qp.eps": 0.5``)."""
-    nested: dict[str, Any] = {}
-    for key, value in overrides.items():
+    """Return ``config`` with overrides applied, key by key: dotted keys (``"qp.eps": 0.5``), nested mappings
+    (``{"qp": {"eps": 0.5}}``) or both mixed; a value given for a group and keys below it (``"scene.sponge":
+    SpongeContactParams(...)`` and ``"scene.sponge.thickness": 0.06``) apply in that order."""
+    name = type(config).__name__
+    plain: dict[str, Any] = {}
+    below: dict[str, dict[str, Any]] = {}
+    for key, value in flatten_overrides(overrides, name).items():
         head, _, rest = key.partition(".")
         if rest:
-            nested.setdefault(head, {})[rest] = value
+            below.setdefault(head, {})[rest] = value
         else:
-            nested[head] = value
+            plain[head] = value
     names = {f.name for f in dataclasses.fields(config)}  # type: ignore[arg-type]
-    unknown = sorted(set(nested) - names)
+    unknown = sorted((set(plain) | set(below)) - names)
     if unknown:
-        raise ConfigError(
-            f"{type(config).__name__}: unknown key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(names))}"
-        )
+        raise ConfigError(f"{name}: unknown key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(names))}")
     types = _field_types(type(config))
     changes: dict[str, Any] = {}
-    for key, value in nested.items():
+    for key in [*plain, *(k for k in below if k not in plain)]:
+        tp = types.get(key, Any)
         current = getattr(config, key)
-        if dataclasses.is_dataclass(current) and isinstance(value, Mapping):
-            flat = {k: v for k, v in value.items()}
-            changes[key] = override(current, flat)
-        elif dataclasses.is_dataclass(value) or not isinstance(value, Mapping):
-            tp = types.get(key, Any)
-            changes[key] = check_type(f"{type(config).__name__}.{key}", _convert(value, tp, key), tp)
-        else:
-            inner = _dataclass_in(types.get(key, Any))
-            if inner is None:
-                changes[key] = check_type(f"{type(config).__name__}.{key}", value, types.get(key, Any))
+        if key in plain:
+            current = check_type(f"{name}.{key}", _convert(plain[key], tp, key), tp)
+        if key in below:
+            if dataclasses.is_dataclass(current):
+                current = override(current, below[key])
             else:
-                changes[key] = from_mapping(inner, value, key)
+                inner = _dataclass_in(tp)
+                if inner is None:
+                    sub = sorted(below[key])[0]
+                    raise ConfigError(f"{name}.{key}: not a group of settings, cannot set {key}.{sub}")
+                current = from_mapping(inner, _unflatten(below[key]), key)
+        changes[key] = current
     try:
         return dataclasses.replace(config, **changes)  # type: ignore[type-var]
     except TypeError as exc:
-        raise ConfigError(f"{type(config).__name__}: {exc}") from exc
+        raise ConfigError(f"{name}: {exc}") from exc
 
 
 def load_yaml(path: str | Path, what: str | None = None) -> Any:

@@ -23,7 +23,7 @@ from vicbench.benchmark.store import StoredEpisode, check_episode_key, episode_s
 from vicbench.benchmark.suite import SuiteConfig
 from vicbench.benchmark.tables import episodes_frame, summary_frame, summary_markdown, windows_frame
 from vicbench.errors import ConfigError, DataFormatError
-from vicbench.io_atomic import atomic_write_bytes, atomic_write_text
+from vicbench.io_atomic import atomic_write_bytes, atomic_write_text, to_jsonable
 
 __all__ = [
     "CONFIG_FILE",
@@ -95,7 +95,8 @@ CONFIG_FORMAT: str = "vicbench.run_config"
 
 
 def write_config(run_dir: str | Path, suite: SuiteConfig, inputs: dict[str, str] | None = None) -> Path:
-    """Write ``config.json``: the full suite, the digests of the files it names, package versions, the time (UTC)."""
+    """Write ``config.json``: the full suite, each condition's merged ``gym.make`` keyword arguments, the digests
+    of the files it names, package versions, the time (UTC)."""
     path = Path(run_dir) / CONFIG_FILE
     doc = {
         "format": CONFIG_FORMAT,
@@ -103,6 +104,8 @@ def write_config(run_dir: str | Path, suite: SuiteConfig, inputs: dict[str, str]
         "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "suite": suite.to_dict(),
         "resolved_env_ids": suite.resolved_env_ids,
+        # what each condition's gym.make receives: condition_kwargs merged over env_kwargs, params key by key
+        "resolved_env_kwargs": {c: to_jsonable(suite.kwargs_for(c)) for c in suite.conditions},
         "inputs": dict(inputs or {}),
         "versions": package_versions(),
     }

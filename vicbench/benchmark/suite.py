@@ -11,7 +11,7 @@ A suite file (``configs/suites/default.yaml``)::
     conditions: [nominal, disturbed]
     seeds: 3                     # 0, 1, 2; or an explicit list [0, 7, 42]
     env_kwargs: {}               # passed to gym.make for every condition
-    condition_kwargs: {}         # per condition, merged over env_kwargs
+    condition_kwargs: {}         # per condition, merged over env_kwargs (params key by key)
     env_ids: {}                  # condition -> env id, merged over DEFAULT_ENV_IDS
     workers: 1
 
@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from vicbench import ENV_IDS
-from vicbench.config_loading import load_yaml
+from vicbench.config_loading import load_yaml, merge_env_kwargs
 from vicbench.errors import ConfigError
 from vicbench.policies.registry import policy_label
 
@@ -178,7 +178,7 @@ class SuiteConfig:
         seeds: episode seeds (``env.reset(seed=...)`` and ``policy.reset(seed=...)``).
         env_kwargs: ``gym.make`` keyword arguments for every condition
             (e.g. ``max_episode_seconds``, ``decision_every``).
-        condition_kwargs: per condition, keyword arguments merged over ``env_kwargs``.
+        condition_kwargs: per condition, keyword arguments merged over ``env_kwargs`` (``params`` key by key).
         env_ids: condition -> env id, merged over :data:`DEFAULT_ENV_IDS`
             (``"module:Namespace/Id-v0"`` imports ``module`` first, as ``gym.make`` does).
         workers: local worker processes (1 = in-process).
@@ -257,8 +257,18 @@ class SuiteConfig:
         return self.resolved_env_ids[condition]
 
     def kwargs_for(self, condition: str) -> dict[str, Any]:
-        """``gym.make`` keyword arguments of ``condition`` (a fresh dict)."""
-        return {**copy.deepcopy(self.env_kwargs), **copy.deepcopy(self.condition_kwargs.get(condition, {}))}
+        """``gym.make`` keyword arguments of ``condition`` (a fresh dict): its ``condition_kwargs`` merged over
+        ``env_kwargs``, ``params`` key by key (:func:`vicbench.config_loading.merge_env_kwargs`)."""
+        return merge_env_kwargs(self.env_kwargs, self.condition_kwargs.get(condition, {}))
+
+    def with_env_kwargs(self, extra: Mapping[str, Any]) -> SuiteConfig:
+        """A copy where ``extra`` (a user's keyword arguments for every condition, e.g. ``--env-kwarg``) wins over
+        both ``env_kwargs`` and every condition's ``condition_kwargs``, ``params`` merged key by key."""
+        ck = {
+            c: merge_env_kwargs(kw, {k: v for k, v in extra.items() if k in kw})
+            for c, kw in self.condition_kwargs.items()
+        }
+        return self.replace(env_kwargs=merge_env_kwargs(self.env_kwargs, extra), condition_kwargs=ck)
 
     def policy(self, label: str) -> PolicySpec:
         """The policy with ``label``."""

@@ -447,7 +447,7 @@ def _where(axis: Axis) -> str:
 
 def _check_axes(sweep: SweepConfig) -> None:
     """Targets exist and every value builds a valid config (checked one axis at a time over the base)."""
-    from vicbench.config_loading import override
+    from vicbench.config_loading import merge_params, override
     from vicbench.envs.disturbances import disturbance_from_mapping
     from vicbench.envs.params import TableCleaningParams
     from vicbench.optimize import StiffnessQPParams
@@ -482,14 +482,11 @@ def _check_axes(sweep: SweepConfig) -> None:
             _env_field_check(where, axis.name)
             for cond in sweep.suite.conditions:
                 base = sweep.suite.kwargs_for(cond).get("params")
-                if base is not None and not isinstance(base, Mapping):
-                    raise ConfigError(
-                        f"{where}: env.* parameters need the condition {cond!r}'s params to be a mapping of "
-                        f"overrides, got {base!r}"
-                    )
                 for v in _axis_values(axis):
                     try:
-                        override(TableCleaningParams(), {**dict(base or {}), axis.name: v})
+                        merged = merge_params(base, {axis.name: v})
+                        if not isinstance(merged, TableCleaningParams):
+                            override(TableCleaningParams(), merged)
                     except (ConfigError, TypeError, ValueError) as exc:
                         raise ConfigError(f"{where} = {v!r}: {exc}") from None
         elif axis.target == "disturbance":

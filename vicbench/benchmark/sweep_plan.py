@@ -29,6 +29,7 @@ import numpy as np
 from vicbench.benchmark.episode_task import EpisodeTask, suite_tasks
 from vicbench.benchmark.suite import PolicySpec, SuiteConfig
 from vicbench.benchmark.sweep import Axis, SweepConfig, find_disturbance
+from vicbench.config_loading import merge_params, params_overrides
 from vicbench.errors import ConfigError
 
 __all__ = ["SweepEpisode", "SweepPlan", "Variant", "episode_key", "expand_sweep"]
@@ -141,9 +142,7 @@ def _condition_kwargs(sweep: SweepConfig, base: str, values: dict[str, Any]) -> 
         if axis.target == "kwarg":
             kwargs[axis.name] = copy.deepcopy(value)
         elif axis.target == "env":
-            params = dict(kwargs.get("params") or {})
-            params[axis.name] = copy.deepcopy(value)
-            kwargs["params"] = params
+            kwargs["params"] = merge_params(kwargs.get("params"), {axis.name: copy.deepcopy(value)})
         elif axis.target == "disturbance":
             if program is None:
                 given = kwargs.get("disturbances")
@@ -160,7 +159,9 @@ def _condition_kwargs(sweep: SweepConfig, base: str, values: dict[str, Any]) -> 
 def _check_randomised(sweep: SweepConfig) -> None:
     for cond in sweep.disturbance_conditions:
         params = sweep.suite.kwargs_for(cond).get("params")
-        randomised = isinstance(params, dict) and bool(params.get("randomize_disturbances"))
+        randomised = not dataclasses.is_dataclass(params) and bool(
+            params_overrides(params).get("randomize_disturbances")
+        )
         for axis in sweep.axes:
             if axis.target == "disturbance" and randomised and not axis.name.endswith("_range"):
                 raise ConfigError(
