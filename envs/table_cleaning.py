@@ -468,6 +468,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         f_true = plant.contact_force()  # the contact force that acted during this step
         table_lift = plant.table_height - p.scene.table_height - self._table_offset
         axis = tick.observe(*self._observe_args, noise, j, i, f_true, plant.in_contact(), active, table_lift)
+        self._rec[i, tick.R_FOAM_FORCE] = plant.foam.force
+        self._rec_i[i, tick.RI_PAD_LIMIT] = plant.pad_limit()
         self._tick = i + 1
         if axis >= 0 and p.safety_stop:
             self._stopped = True

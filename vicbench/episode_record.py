@@ -57,9 +57,24 @@ RECORD_FIELDS: tuple[RecordField, ...] = (
     RecordField("human_force", (3,), "f", "N", 0.0, "the human's grasp force on the end-effector during the tick"),
     RecordField("table_lift", (), "f", "m", 0.0, "commanded table lift above its height for the episode"),
     RecordField("torque_saturated", (), "b", "1", False, "some arm joint torque was saturated"),
+    RecordField(
+        "foam_force", (), "f", "N", 0.0, "the sponge's foam law: its normal force during the tick (0 out of contact)"
+    ),
+    RecordField(
+        "pad_limit",
+        (),
+        "b",
+        "1",
+        False,
+        "a travel or tilt limit of the pad's contact layer carried force (the foam is bottomed out)",
+    ),
 )
 """The per-tick arrays, declared once: they drive the record's validation, its file's units header, the
 environment's allocation (:func:`allocate_record`) and the README table (:func:`record_markdown`)."""
+
+OPTIONAL_FIELDS: frozenset[str] = frozenset({"foam_force", "pad_limit"})
+"""Fields a record may be built or loaded without (an environment without the foam law, a file written before
+they existed): they are then filled with their ``fill``."""
 
 _DTYPES = {"f": np.float64, "i": np.int64, "b": np.bool_}
 
@@ -111,6 +126,8 @@ class EpisodeRecord:
     human_force: np.ndarray
     table_lift: np.ndarray
     torque_saturated: np.ndarray
+    foam_force: np.ndarray | None = None
+    pad_limit: np.ndarray | None = None
     safety_stop: bool = False
     stop_time: float = float("nan")
     stop_reason: str = ""
@@ -124,6 +141,10 @@ class EpisodeRecord:
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        for f in RECORD_FIELDS:
+            if f.name in OPTIONAL_FIELDS and getattr(self, f.name) is None:
+                t = self.t if isinstance(self.t, np.ndarray) else np.zeros(0)
+                object.__setattr__(self, f.name, np.full((t.shape[0], *f.shape), f.fill, dtype=_DTYPES[f.kind]))
         n = None
         for name, (shape, kind, _unit) in ARRAY_FIELDS.items():
             arr = getattr(self, name)
@@ -173,7 +194,7 @@ class EpisodeRecord:
             with np.load(path, allow_pickle=False) as z:
                 header = json.loads(str(z["__header__"]))
                 facts = json.loads(str(z["__facts__"]))
-                arrays = {k: z[k] for k in ARRAY_FIELDS}
+                arrays = {k: z[k] for k in ARRAY_FIELDS if k in z.files or k not in OPTIONAL_FIELDS}
         except (OSError, KeyError, ValueError) as exc:
             raise DataFormatError(f"{path}: not a readable episode record ({exc})") from exc
         if header.get("format") != FORMAT or header.get("version") != FORMAT_VERSION:

@@ -61,14 +61,16 @@ R_STIFFNESS = 22
 R_TANK = 25
 R_HUMAN = 26
 R_TABLE_LIFT = 29
-R_SIZE = 30
+R_FOAM_FORCE = 30  # written by the env after observe (the plant's foam law)
+R_SIZE = 31
 
 # record columns (integers)
 RI_PHASE = 0
 RI_IN_CONTACT = 1
 RI_DISTURBANCE = 2
 RI_SATURATED = 3
-RI_SIZE = 4
+RI_PAD_LIMIT = 4  # written by the env after observe (the plant's layer limits)
+RI_SIZE = 5
 
 RECORD_COLUMNS: dict[str, tuple[str, int, int]] = {
     "t": ("f", R_T, 0),
@@ -87,6 +89,8 @@ RECORD_COLUMNS: dict[str, tuple[str, int, int]] = {
     "in_contact": ("i", RI_IN_CONTACT, 0),
     "disturbance": ("i", RI_DISTURBANCE, 0),
     "torque_saturated": ("i", RI_SATURATED, 0),
+    "foam_force": ("f", R_FOAM_FORCE, 0),
+    "pad_limit": ("i", RI_PAD_LIMIT, 0),
 }
 """Where each field of :data:`vicbench.episode_record.RECORD_FIELDS` lives: float (``f``) or integer (``i``)
 matrix, first column, width (0: a scalar per tick). A test keeps it in sync with the declaration."""

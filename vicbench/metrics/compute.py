@@ -16,6 +16,7 @@ from vicbench.metrics.terms import (
     SUCCESS_STROKE_SHARE,
     contact_losses,
     exchanged_energy,
+    foam_law_gap,
     force_errors_z,
     peak_abs,
     position_rmse,
@@ -105,5 +106,7 @@ def compute_metrics(record: EpisodeRecord, *, grid: float = DEFAULT_GRID_M) -> d
         "mean_k_z": _mean(record.stiffness[:, 2]),
         "energy_exchanged": exchanged_energy(record.force_true, record.vel, durations),
         "torque_saturation_steps": int(np.count_nonzero(record.torque_saturated)),
+        "pad_limit_ticks": int(np.count_nonzero(record.pad_limit)),
+        "foam_law_gap": foam_law_gap(record.force_true[:, 2], record.foam_force, record.in_contact, record.pad_limit),
     }
     return {m.name: values[m.name] for m in METRICS}

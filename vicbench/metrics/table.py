@@ -148,6 +148,20 @@ METRICS: tuple[MetricSpec, ...] = (
         "``sum_i F_i . v_i Δt_i``: work done by the environment on the end-effector (> 0: energy into the robot).",
     ),
     MetricSpec("torque_saturation_steps", "1", "int", "Ticks on which some joint torque was saturated."),
+    MetricSpec(
+        "pad_limit_ticks",
+        "1",
+        "int",
+        "Ticks on which a travel or tilt limit of the pad's contact layer carried force (``record.pad_limit``: "
+        "the foam bottomed out, so the table force was not the foam law's alone).",
+    ),
+    MetricSpec(
+        "foam_law_gap",
+        "N",
+        "float",
+        "``max |F_{z,i} - foam_force_i|`` over the ticks in contact without ``pad_limit``: how far the table's "
+        "normal force strayed from the foam law; NaN if there are none.",
+    ),
 )
 """Every metric of :func:`~vicbench.metrics.compute.compute_metrics`, in output order."""
 

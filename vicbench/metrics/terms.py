@@ -17,6 +17,7 @@ __all__ = [
     "SUCCESS_STROKE_SHARE",
     "contact_losses",
     "exchanged_energy",
+    "foam_law_gap",
     "force_errors_z",
     "peak_abs",
     "position_rmse",
@@ -104,3 +105,12 @@ def tank_summary(energy: np.ndarray, eps: float) -> tuple[float, float, int]:
 def exchanged_energy(force: np.ndarray, vel: np.ndarray, durations: np.ndarray) -> float:
     """``sum_i F_i . v_i Δt_i`` [J]: work of the environment's force on the end-effector."""
     return float(np.sum(np.einsum("ij,ij->i", force, vel) * durations))
+
+
+def foam_law_gap(force_z: np.ndarray, foam_force: np.ndarray, in_contact: np.ndarray, pad_limit: np.ndarray) -> float:
+    """``max |force_z - foam_force|`` [N] over the ticks in contact where no limit of the pad carried force (NaN if
+    there are none)."""
+    mask = np.asarray(in_contact, dtype=bool) & ~np.asarray(pad_limit, dtype=bool)
+    if not mask.any():
+        return float("nan")
+    return float(np.max(np.abs(force_z[mask] - foam_force[mask])))

@@ -12,11 +12,13 @@ Every other geom is visual only.
 from __future__ import annotations
 
 import importlib.resources
+import math
 
 import mujoco
 
 from vicbench.robot.description import ARM_JOINTS, moca_arm_urdf
-from vicbench.robot.scene_params import SceneParams
+from vicbench.robot.foam import FoamLaw
+from vicbench.robot.scene_params import SceneParams, SpongeContactParams
 
 SPONGE_GEOM = "sponge_pad"
 TABLE_GEOM = "table_top"
@@ -27,6 +29,17 @@ SPONGE_COMPRESS_JOINT = "sponge_compress"
 COMPRESS_TRAVEL = 0.95
 """The contact layer may travel this fraction of the pad's thickness towards the holder (then it bottoms out)."""
 _ARM_PREFIX = "arm/"
+
+
+PAD_LIMIT_JOINTS = ("sponge_tilt_x", "sponge_tilt_y", SPONGE_COMPRESS_JOINT)
+"""The contact layer's limited joints: when a limit of one carries force the foam law is not the whole story."""
+
+
+def tilt_limit(sponge: SpongeContactParams, half_length: float) -> float:
+    """Tilt of the layer against the holder, rad, at which the pad's edge ``half_length`` m from the face's
+    centre reaches the foam's densification cap while the centre just touches (``atan(d_cap / half_length)``)."""
+    law = FoamLaw(sponge.material, sponge.pad_thickness, 1e-3)
+    return math.atan(law.cap_compression / half_length)
 
 
 def scene_xml_path() -> str:
@@ -57,18 +70,42 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
             if element.name.startswith(_ARM_PREFIX):
                 element.name = element.name[len(_ARM_PREFIX) :]
 
-    # The sponge's contact layer: a slide joint along the tool axis carries the foam law (applied by the
-    # plant each step, vicbench.robot.foam); shear springs along tool x and y (MuJoCo only).
+    # The sponge's contact layer. It first tilts against the holder about the centre of the pad's face (a foam
+    # pad's face stays flat on the surface when the holder tilts), held level by a light spring out of contact;
+    # then it moves along its own normal on a slide joint that carries the foam law (applied by the plant each
+    # step, vicbench.robot.foam), and shears along its own x and y (MuJoCo springs). Tilting first makes the
+    # slide's axis the table's normal whenever the layer lies flat on the table, so the table's normal force is
+    # the law's even when the holder is tipped; the shear springs then carry only the friction.
+    # Every limit of the layer is where the foam is bottomed out (docs/design.md sec. 6b), stiff as a rigid stop:
+    # the slide at COMPRESS_TRAVEL of the thickness, a tilt where an edge of the pad, with the face's centre on
+    # the surface, reaches the foam's densification cap; ``pad_limit`` in the record says when one carries force.
     c = params.sponge
     h = c.pad_thickness
     skin = spec.body("sponge_skin")
+    stop = [2.0 * params.timestep, 1.0]
+    for axis, name, half in (
+        ([1, 0, 0], "sponge_tilt_x", params.tool.pad_size[1] / 2.0),
+        ([0, 1, 0], "sponge_tilt_y", params.tool.pad_size[0] / 2.0),
+    ):
+        limit = tilt_limit(c, half)
+        skin.add_joint(
+            name=name,
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=axis,
+            pos=[0, 0, h / 2.0],
+            stiffness=c.tilt_stiffness,
+            damping=c.tilt_damping,
+            range=[-limit, limit],
+            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+            solref_limit=stop,
+        )
     skin.add_joint(
         name=SPONGE_COMPRESS_JOINT,
         type=mujoco.mjtJoint.mjJNT_SLIDE,
         axis=[0, 0, 1],
         range=[-COMPRESS_TRAVEL * h, 0.3 * h],
         limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-        solref_limit=[2.0 * params.timestep, 1.0],
+        solref_limit=stop,
     )
     for axis, name in (([1, 0, 0], "sponge_shear_x"), ([0, 1, 0], "sponge_shear_y")):
         skin.add_joint(
@@ -77,19 +114,6 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
             axis=axis,
             stiffness=c.shear_stiffness,
             damping=c.shear_damping,
-        )
-    # The layer conforms to the table: it may tilt against the holder (a foam pad's face stays flat on the
-    # surface when the holder tilts), held level by a light spring out of contact.
-    for axis, name in (([1, 0, 0], "sponge_tilt_x"), ([0, 1, 0], "sponge_tilt_y")):
-        skin.add_joint(
-            name=name,
-            type=mujoco.mjtJoint.mjJNT_HINGE,
-            axis=axis,
-            pos=[0, 0, h / 2.0],
-            stiffness=c.tilt_stiffness,
-            damping=c.tilt_damping,
-            range=[-0.3, 0.3],
-            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
         )
 
     # Frames the controller and the tests read, as sites.

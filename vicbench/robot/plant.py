@@ -18,6 +18,7 @@ import numpy as np
 from vicbench.robot.description import ARM_JOINTS, BASE_JOINTS, SKIN_LINK
 from vicbench.robot.foam import FoamContact, FoamLaw
 from vicbench.robot.mujoco_model import (
+    PAD_LIMIT_JOINTS,
     SPONGE_COMPRESS_JOINT,
     SPONGE_GEOM,
     SPONGE_PAIR,
@@ -61,6 +62,7 @@ class MocaPlant:
         self._skin_body = m.body(SKIN_LINK).id
         self._table_surface = m.site("table_surface").id
         self._three = np.arange(3)
+        self._pad_joints = np.array([m.joint(name).id for name in PAD_LIMIT_JOINTS])
         if m.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:  # pragma: no cover - scene invariant
             raise RuntimeError("the contact-force readout assumes elliptic friction cones")
         self._vel_buf = np.zeros(6)
@@ -155,6 +157,16 @@ class MocaPlant:
         f_local = d.efc_force[contacts.efc_address[:n, None] + self._three]  # (n, 3)
         frames = contacts.frame[:n].reshape(n, 3, 3)  # rows: normal, tangent 1, tangent 2
         return -(f_local[:, :, None] * frames).sum(axis=(0, 1))
+
+    def pad_limit(self) -> bool:
+        """Whether a travel or tilt limit of the pad's contact layer carried force in the last step (the foam is
+        bottomed out there: the table's force is then not the foam law's alone)."""
+        d = self.data
+        if d.nl == 0:
+            return False
+        n = d.nefc
+        rows = (d.efc_type[:n] == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT) & np.isin(d.efc_id[:n], self._pad_joints)
+        return bool(np.any(d.efc_force[:n][rows] != 0.0))
 
     def in_contact(self) -> bool:
         """Whether sponge and table touch."""

@@ -24,18 +24,23 @@ class SpongeContactParams:
     Normal force: the foam law of :mod:`vicbench.robot.foam` (``foam`` material, free thickness
     ``thickness`` m; both default to the named ``preset``, see :data:`vicbench.robot.foam.SPONGE_PRESETS`),
     applied by the plant every physics step between the rigid holder and the pad's contact layer
-    (``sponge_skin``, a slide joint along the tool axis). The layer rests on the table through a MuJoCo
+    (``sponge_skin``, a slide joint along the layer's own normal). The layer rests on the table through a MuJoCo
     contact (time constant ``contact_timeconst`` s, damping ratio ``contact_dampratio``, impedance ramping from
     ``contact_impedance[0]`` to ``[1]`` over ``[2]`` m of the layer's penetration) that carries the law's force
     to the table and provides the friction cone. The law is evaluated on the holder's position, so this
     contact's softness does not enter the force-compression curve; a contact that is hard from first touch
     (impedance 0.99) makes the 30 g layer chatter on the table and stick-slip by itself at every speed
     (measured by ``experiments/contact_ablation.py``); out of contact a light spring (``layer_stiffness`` N/m,
-    ``layer_damping`` N s/m) holds the layer at its rest position on the holder. The layer may tilt against
-    the holder about tool x and y (``tilt_stiffness`` N m/rad, ``tilt_damping`` N m s/rad, within 0.3 rad),
-    so its face lies flat on the table as a foam's does when the holder tilts.
+    ``layer_damping`` N s/m) holds the layer at its rest position on the holder. The layer first tilts against
+    the holder about the centre of the pad's face, about tool x and y (``tilt_stiffness`` N m/rad,
+    ``tilt_damping`` N m s/rad), so its face lies flat on the table as a foam's does when the holder tilts, and
+    its compression slide then runs along the table's normal: the table's normal force is the law's however
+    the holder is tipped. The layer's stops are where the foam is bottomed out: the slide at 95 % of the
+    thickness, a tilt where an edge of the pad reaches the foam's densification cap with the face's centre on
+    the surface (:func:`vicbench.robot.mujoco_model.tilt_limit`); the record's ``pad_limit`` says when one
+    carries force.
 
-    Shear: the layer shears against the holder along tool x and y (``shear_stiffness``, ``shear_damping``).
+    Shear: the layer shears against the holder along its own x and y (``shear_stiffness``, ``shear_damping``).
 
     Friction falls from ``mu_static`` at rest to ``mu_kinetic`` when sliding faster than a few
     ``stribeck_velocity``: mu(v) = mu_k + (mu_s - mu_k) exp(-(v / v_s)^2), updated every physics step from the
