@@ -30,9 +30,7 @@ import pandas as pd
 import vicbench
 from vicbench.benchmark import read_episodes_csv
 from vicbench.benchmark.backends import LocalBackend, RayBackend
-from vicbench.benchmark.sweep import SweepConfig
-from vicbench.benchmark.sweep_plan import expand_sweep
-from vicbench.benchmark.sweep_run import run_sweep
+from vicbench.benchmark.sweep import SweepConfig, expand_sweep, run_sweep
 
 WALL_CLOCK = ["wall_s", "ticks_per_s"]
 

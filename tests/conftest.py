@@ -1,4 +1,4 @@
-"""Shared fixtures and the one closeness helper of the test suite."""
+"""Shared fixtures and the hypothesis profile; helpers the tests import live in ``tests/helpers.py``."""
 
 from __future__ import annotations
 
@@ -16,20 +16,6 @@ from hypothesis import settings
 settings.register_profile("vicbench", derandomize=True, database=None, print_blob=True)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile(os.environ.get("VICBENCH_HYPOTHESIS_PROFILE", "vicbench"))
-
-
-def assert_close(actual, expected, *, rtol: float, atol: float = 0.0, what: str = "") -> None:
-    """Assert ``|actual - expected| <= atol + rtol * max|expected|`` elementwise, with a readable message.
-
-    The tolerance is relative to the largest magnitude of ``expected`` (so that
-    near-zero entries of a matrix are judged on the matrix's scale).
-    """
-    a = np.asarray(actual, dtype=float)
-    e = np.asarray(expected, dtype=float)
-    scale = float(np.max(np.abs(e))) if e.size else 0.0
-    err = float(np.max(np.abs(a - e))) if e.size else 0.0
-    bound = atol + rtol * scale
-    assert err <= bound, f"{what}: max abs error {err:.3e} > {bound:.3e} (rtol={rtol}, atol={atol}, scale={scale:.3e})"
 
 
 @pytest.fixture

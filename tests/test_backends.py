@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import ray
-from test_benchmark_fake_env import fake_env_ids
+from fakes.cleaning_env import fake_env_ids
 
 from vicbench.benchmark import PolicySpec, SuiteConfig, read_episodes_csv, run_suite
 from vicbench.benchmark.backends import LocalBackend, RayBackend, make_backend

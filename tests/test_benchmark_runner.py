@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from test_benchmark_fake_env import fake_env_ids
+from fakes.cleaning_env import fake_env_ids
 
 from vicbench.benchmark import (
     EPISODE_COLUMNS,
@@ -142,7 +142,8 @@ def test_changed_task_is_refused_in_the_same_folder_and_a_stale_episode_is_rerun
     suite = fake_suite(policies=(PolicySpec("LS"),), seeds=(0,), conditions=("nominal",))
     run_suite(suite, tmp_path, progress=False)
     changed = suite.replace(env_kwargs={"max_episode_seconds": 0.3})
-    with pytest.raises(ConfigError, match=r"different configuration \(env_kwargs: \{\} in the folder"):
+    diff = r"\(folder -> now: env_kwargs\.max_episode_seconds: \(absent\) -> 0\.3\)"
+    with pytest.raises(ConfigError, match=rf"different configuration {diff}"):
         run_suite(changed, tmp_path, progress=False)
     assert read_episodes_csv(tmp_path / "episodes.csv")["steps"].iloc[0] == 600  # untouched
     path = tmp_path / "episodes" / "LS__nominal__0.json"

@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
+from typing import Any
 
 import pytest
+from helpers import JUNK
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vicbench.benchmark import DEFAULT_ENV_IDS, PolicySpec, SuiteConfig, builtin_suites, load_suite
 from vicbench.benchmark.episode_task import EpisodeTask, suite_tasks
-from vicbench.errors import ConfigError
+from vicbench.benchmark.suite import builtin_suite_path
+from vicbench.config_loading import from_mapping
+from vicbench.errors import ConfigError, VicbenchError
 
 
 def _write(tmp_path: Path, text: str) -> Path:
@@ -58,7 +65,7 @@ def test_yaml_with_seeds_list_policy_params_env_ids_and_condition_kwargs(tmp_pat
     assert suite.kwargs_for("windy") == {"decision_every": 2, "gust": 1.5}
     assert suite.kwargs_for("nominal") == {"decision_every": 5}
     assert suite.env_id("windy") == "mymod:My/Windy-v0"
-    assert SuiteConfig.from_dict(suite.to_dict()) == suite
+    assert from_mapping(SuiteConfig, suite.to_dict()) == suite
 
 
 @pytest.mark.parametrize(
@@ -102,3 +109,40 @@ def test_task_keys_and_fingerprints() -> None:
     relabelled = suite.replace(policies=(PolicySpec("OS", {"solver": "exact"}, label="X"),))
     assert suite_tasks(relabelled)[0].fingerprint() == tasks[0].fingerprint()  # label is presentation only
     assert EpisodeTask.from_dict(tasks[0].to_dict()) == tasks[0]
+
+
+@pytest.mark.parametrize("kind", ["file", "folder"])
+def test_a_default_file_or_folder_in_the_cwd_does_not_shadow_the_builtin_suite(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: str
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    if kind == "file":
+        (tmp_path / "default").write_text("not: a suite\n")
+    else:
+        (tmp_path / "default").mkdir()
+    assert load_suite("default") == load_suite(builtin_suite_path("default"))
+
+
+def test_the_suite_fields_are_type_checked() -> None:
+    with pytest.raises(ConfigError, match="figures: expected a bool"):
+        from_mapping(SuiteConfig, {"figures": "false"})
+
+
+def test_an_empty_suite_file_is_an_error_not_other_defaults(tmp_path: Path) -> None:
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    with pytest.raises(ConfigError, match=r"empty\.yaml.*the file is empty"):
+        load_suite(empty)
+
+
+SUITE_KEYS = [f.name for f in dataclasses.fields(SuiteConfig)]
+
+
+@settings(max_examples=300, deadline=None)
+@given(values=st.dictionaries(st.sampled_from(SUITE_KEYS), JUNK, min_size=1, max_size=3))
+def test_fuzz_malformed_suites_fail_with_a_vicbench_error_naming_a_field(values: dict[str, Any]) -> None:
+    try:
+        from_mapping(SuiteConfig, values)
+    except VicbenchError as exc:
+        message = str(exc)
+        assert any(k in message for k in values), f"{message!r} names none of {sorted(values)}"

@@ -4,16 +4,21 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 import yaml
-from test_benchmark_fake_env import fake_env_ids
+from fakes.cleaning_env import fake_env_ids
+from helpers import err_line, make_demo
 
+import vicbench
 import vicbench.learning
 import vicbench.teaching
 from vicbench.benchmark import read_episodes_csv, read_summary_csv
 from vicbench.cli import main
+from vicbench.envs.params import resolve_params
 from vicbench.errors import ConfigError
+from vicbench.learning.demonstration import save_demo
 
 FINITE = [
     "force_rmse_z",
@@ -45,13 +50,6 @@ def _suite_file(tmp_path: Path, **extra) -> Path:
     path = tmp_path / "suite.yaml"
     path.write_text(yaml.safe_dump(doc))
     return path
-
-
-def _one_error_line(capsys: pytest.CaptureFixture[str]) -> str:
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("vicbench: error: "), err
-    assert "Traceback" not in err[0]
-    return err[0]
 
 
 def test_run_end_to_end_writes_tables_and_figures_and_prints_the_summary(
@@ -150,7 +148,10 @@ def test_failed_episodes_give_exit_code_1_and_are_listed(tmp_path: Path, capsys:
         (["run", "--policies", "XS", "--out", "{tmp}/r"], "unknown policy 'XS'"),
         (["report", "{tmp}/empty"], "run directory not found"),
         (["learn", "{tmp}/no_demos", "--out", "{tmp}/m.npz"], "demonstration directory not found"),
-        (["learn", "{tmp}", "--out", "{tmp}/m.npz", "--config", "{tmp}/fit.yaml"], "GMMFitConfig: unknown key(s)"),
+        (
+            ["learn", "{tmp}", "--out", "{tmp}/m.npz", "--config", "{tmp}/fit.yaml"],
+            "GMMFitConfig: unknown key 'wrong_key'",
+        ),
     ],
 )
 def test_errors_print_one_line_and_exit_2(
@@ -159,12 +160,12 @@ def test_errors_print_one_line_and_exit_2(
     (tmp_path / "fit.yaml").write_text("n_components: 3\nwrong_key: 1\n")
     code = main([a.replace("{tmp}", str(tmp_path)) for a in argv])
     assert code == 2
-    assert message in _one_error_line(capsys)
+    assert message in err_line(capsys, alone=True)
 
 
 def test_suite_with_unknown_key_is_rejected_naming_the_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", "--suite", str(_suite_file(tmp_path, seed=3)), "--out", str(tmp_path / "r")]) == 2
-    assert "unknown key 'seed'" in _one_error_line(capsys)
+    assert "unknown key 'seed'" in err_line(capsys, alone=True)
 
 
 def test_teach_parses_its_arguments_and_calls_the_teaching_session(
@@ -235,3 +236,60 @@ def test_list_shows_policies_suites_and_metrics(capsys: pytest.CaptureFixture[st
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "LS, HS, OS" in out and "default" in out and "force_rmse_z [N]" in out
+
+
+def test_out_naming_an_existing_file_is_an_error_for_run_teach_and_learn(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    a_file = tmp_path / "taken"
+    a_file.write_text("mine")
+    assert main(["run", "--out", str(a_file), "--no-progress"]) == 2
+    assert "is an existing file" in err_line(capsys, alone=True)
+    assert main(["teach", "--out", str(a_file)]) == 2
+    assert "is an existing file" in err_line(capsys, alone=True)
+    assert main(["run", "--out", str(a_file / "sub"), "--no-progress"]) == 2
+    assert "is a file, not a folder" in err_line(capsys, alone=True)
+    assert main(["teach", "--out", str(a_file / "sub")]) == 2
+    assert "is a file" in err_line(capsys, alone=True)
+    demos = tmp_path / "demos"
+    demos.mkdir()
+    assert main(["learn", str(demos), "--out", str(tmp_path)]) == 2
+    assert "--out" in err_line(capsys, alone=True)
+    assert main(["learn", str(a_file), "--out", str(tmp_path / "m.npz")]) == 2
+    assert "demonstration directory not found" in err_line(capsys, alone=True)
+    assert a_file.read_text() == "mine"
+
+
+def test_non_utf8_yaml_is_an_error_naming_the_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "latin1.yaml"
+    bad.write_bytes("name: caf\xe9\n".encode("latin-1"))
+    assert main(["run", "--suite", str(bad), "--out", str(tmp_path / "r")]) == 2
+    assert "latin1.yaml" in err_line(capsys, alone=True)
+    with pytest.raises(ConfigError, match=r"latin1\.yaml: not UTF-8"):
+        resolve_params(bad)
+    demos = tmp_path / "demos"
+    demos.mkdir()
+    assert main(["learn", str(demos), "--out", str(tmp_path / "m.npz"), "--config", str(bad)]) == 2
+    assert "latin1.yaml" in err_line(capsys, alone=True)
+
+
+@pytest.mark.parametrize("seeds", ["100000000000000000000000", "1000000000", "0,99999999999999999999999"])
+def test_absurd_seed_counts_are_errors_before_anything_is_built(
+    seeds: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["run", "--seeds", seeds, "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    assert "seeds" in err_line(capsys, alone=True)
+    assert not (tmp_path / "r").exists()
+
+
+def test_teach_checks_out_before_simulating(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def must_not_run(*args: Any, **kwargs: Any) -> None:
+        raise AssertionError("teach simulated before checking --out")
+
+    monkeypatch.setattr(vicbench.teaching, "teach", must_not_run)
+    demos = tmp_path / "demos"
+    save_demo(make_demo(), demos / "demo_000.npz")
+    assert main(["teach", "--out", str(demos)]) == 2
+    assert "already holds 1 demonstration" in err_line(capsys, alone=True)

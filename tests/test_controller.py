@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import assert_close
+from helpers import assert_close
 
 from vicbench.closed_loop import ClosedLoop
 from vicbench.control.damping import double_diagonalization_damping

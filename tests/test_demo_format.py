@@ -8,29 +8,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+from helpers import make_demo, npy_bytes, replace_zip_member
 
 from vicbench.errors import ConfigError, DataFormatError
 from vicbench.io_atomic import Writer
-from vicbench.learning import AdmittanceLevel, Demonstration, Mode, load_demo, load_demo_set, save_demo, save_demo_set
+from vicbench.learning import Demonstration, load_demo, load_demo_set, save_demo, save_demo_set
 from vicbench.learning.demo_set import demo_paths
 from vicbench.learning.demonstration import DEMO_FIELDS, sidecar_path
-
-
-def make_demo(n: int = 500, seed: int = 0) -> Demonstration:
-    rng = np.random.default_rng(seed)
-    t = 2.0 + np.arange(n) / 1000.0
-    mode = np.zeros(n, dtype=np.int8)
-    mode[n // 2 :] = Mode.LOCOMOTION
-    return Demonstration(
-        t=t,
-        x_d=rng.normal(size=(n, 3)),
-        xd_d=rng.normal(size=(n, 3)),
-        f_ext_hat=rng.normal(size=(n, 3)),
-        f_contact=rng.normal(size=(n, 3)),
-        mode=mode,
-        admittance_level=np.full(n, AdmittanceLevel.HIGH, dtype=np.int8),
-        metadata={"seed": seed, "teacher": {"gain": 1.5, "name": "scripted"}, "versions": {"mujoco": "3.2"}},
-    )
 
 
 def arrays_of(demo: Demonstration) -> dict[str, np.ndarray]:
@@ -289,3 +273,18 @@ def test_demo_set_errors(tmp_path: Path) -> None:
         demo_paths(tmp_path / "gap")
     with pytest.raises(ConfigError, match="demos: expected at least one"):
         save_demo_set(tmp_path / "none", [])
+
+
+@pytest.mark.parametrize(
+    "header",
+    [
+        "{'descr': 'zz9', 'fortran_order': False, 'shape': (500,), }",
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (500,",
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (-5,), }",
+    ],
+)
+def test_a_demo_with_a_damaged_npy_header_is_a_data_format_error(tmp_path: Path, header: str) -> None:
+    path = save_demo(make_demo(), tmp_path / "demo_000.npz")
+    replace_zip_member(path, "t.npy", npy_bytes(header, np.zeros(500).tobytes()))
+    with pytest.raises(DataFormatError, match=r"demo_000.npz: field 't'"):
+        load_demo(path)

@@ -10,7 +10,7 @@ import sys
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import assert_close
+from helpers import assert_close
 
 import vicbench
 from vicbench.control.numpy_controller import NumpyImpedanceController

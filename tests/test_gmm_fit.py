@@ -7,8 +7,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import assert_close
+from helpers import assert_close
 
+from vicbench.config_loading import from_mapping
 from vicbench.errors import ConfigError
 from vicbench.learning import (
     GMR,
@@ -299,9 +300,9 @@ def test_config_rejects_bad_values_naming_the_field(field: str, value: object, m
 
 def test_config_round_trips_through_a_dict_and_rejects_unknown_keys() -> None:
     config = GMMFitConfig(k_min=3, k_max=9, alignment="dtw", seed=4)
-    assert GMMFitConfig.from_dict(config.to_dict()) == config
-    with pytest.raises(ConfigError, match=r"GMMFitConfig: unknown key\(s\) \['kmax'\]"):
-        GMMFitConfig.from_dict({"kmax": 3})
+    assert from_mapping(GMMFitConfig, config.to_dict()) == config
+    with pytest.raises(ConfigError, match=r"GMMFitConfig: unknown key 'kmax'; valid keys: "):
+        from_mapping(GMMFitConfig, {"kmax": 3})
 
 
 def test_parallel_k_search_is_bit_for_bit_the_serial_one(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import assert_close
+from helpers import assert_close
 from scipy.stats import multivariate_normal
 
 from vicbench.errors import ConfigError

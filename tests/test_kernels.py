@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import scipy.linalg
-from conftest import assert_close
+from helpers import assert_close
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.linalg import lapack
@@ -29,7 +29,7 @@ from vicbench.kernels.kinematics import tcp_kinematics
 from vicbench.kernels.tank import tank_advance
 from vicbench.optimize import EnergyTank, ExactSolver, StiffnessQPParams, TankParams
 
-RTOL = 1e-12  # relative to the largest magnitude of the oracle's value (conftest.assert_close)
+RTOL = 1e-12  # relative to the largest magnitude of the oracle's value (helpers.assert_close)
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 seeds = st.integers(0, 2**32 - 1)
 

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import assert_close
+from helpers import assert_close
 
 from vicbench.robot.description import ARM_JOINTS, FLANGE_LINK, TCP_LINK, moca_arm_urdf
 from vicbench.robot.mujoco_model import FLANGE_SITE, TCP_SITE, build_moca_model

@@ -8,7 +8,9 @@ from typing import Any
 
 import numpy as np
 import pytest
+from helpers import npy_bytes, replace_zip_member
 
+from vicbench.envs.reference import default_reference_path
 from vicbench.errors import ConfigError, DataFormatError
 from vicbench.learning import GMMModel, load_model, save_model
 from vicbench.learning.columns import COLUMN_UNITS, COLUMNS
@@ -197,3 +199,17 @@ def test_model_arrays_are_read_only_copies() -> None:
     with pytest.raises(ValueError, match="read-only"):
         model.means[0, 0] = 1.0
     assert model.time_range == (0.0, 0.0)  # no metadata: span of the component time means
+
+
+def test_a_model_whose_header_claims_1e12_elements_is_an_error_not_a_memory_error(tmp_path: Path) -> None:
+    path = tmp_path / "model.npz"
+    path.write_bytes(default_reference_path().read_bytes())
+    header = "{'descr': '<f8', 'fortran_order': False, 'shape': (10**12,), }"
+    replace_zip_member(path, "means.npy", npy_bytes(header, b""))
+    with pytest.raises(DataFormatError, match=r"model.npz: field 'means'"):
+        load_model(path)
+    replace_zip_member(
+        path, "means.npy", npy_bytes("{'descr': '<f8', 'fortran_order': False, 'shape': (1000000000000,), }", b"")
+    )
+    with pytest.raises(DataFormatError, match=r"header claims shape \(1000000000000,\)"):
+        load_model(path)

@@ -10,9 +10,9 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from test_benchmark_fake_env import NOMINAL_ID
+from fakes.cleaning_env import NOMINAL_ID, FakeCleaningEnv
 
-from vicbench.errors import ConfigError
+from vicbench.errors import ConfigError, VicbenchError
 from vicbench.optimize import StiffnessQPParams, make_solver
 from vicbench.policies import (
     ENTRY_POINT_GROUP,
@@ -252,3 +252,19 @@ def test_plugin_construction_errors_are_policy_errors(env: gym.Env) -> None:
 
 def _not_a_policy(env: gym.Env) -> object:
     return object()
+
+
+def test_sb3_loads_only_the_named_file_and_warns_that_models_are_pickles(tmp_path: Path) -> None:
+    env = FakeCleaningEnv()
+    (tmp_path / "agent.zip").write_bytes(b"PK not really a model")
+    with pytest.raises(
+        ConfigError,
+        match=r"no stable-baselines3 model at .*agent': not an existing file .*runs code stored in the file",
+    ):
+        make_policy("SB3", env, path=str(tmp_path / "agent"))  # agent.zip exists, but was not named
+    with pytest.raises(ConfigError, match=r"params\.path must name the model file.*load only model files you trust"):
+        make_policy("SB3", env)
+    with pytest.raises(VicbenchError, match=r"loading .*agent\.zip. failed .*runs code stored in the file"):
+        make_policy("SB3", env, path=str(tmp_path / "agent.zip"))
+    readme = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    assert "zip of pickles" in readme and "runs code stored in it" in readme

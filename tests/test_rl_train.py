@@ -17,6 +17,7 @@ import pytest
 
 import vicbench
 from vicbench.cli import main
+from vicbench.config_loading import from_mapping
 from vicbench.policies import make_policy
 from vicbench.rl import OBS_SCALES, TrainConfig, make_rl_env, rl_observation_vector, shipped_model_path
 from vicbench.rl.evaluation import evaluate
@@ -42,7 +43,7 @@ def test_train_end_to_end_saves_a_model_that_reproduces_its_final_evaluation(tmp
     assert "trained 300 decisions" in capsys.readouterr().out
     meta = json.loads((out / "model.json").read_text())
     assert meta["steps"] == 300 and meta["algo"] == "SAC" and meta["obs_scales"] == OBS_SCALES
-    assert meta["train_config"] == TrainConfig.from_dict(meta["train_config"]).to_dict()
+    assert meta["train_config"] == from_mapping(TrainConfig, meta["train_config"]).to_dict()
     assert meta["versions"]["vicbench"] == vicbench.__version__ and meta["env_params"]["decision_every"] == 20
     assert meta["hours_of_experience"] == pytest.approx(300 * 0.02 / 3600)
     rows = _rows(out)

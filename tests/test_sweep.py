@@ -11,15 +11,14 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from fakes.cleaning_env import fake_env_ids
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_benchmark_fake_env import fake_env_ids
 
 import vicbench.benchmark.episode_task
 from vicbench.benchmark import read_episodes_csv
-from vicbench.benchmark.sweep import SweepConfig, load_sweep
-from vicbench.benchmark.sweep_plan import episode_key, expand_sweep
-from vicbench.benchmark.sweep_run import run_sweep
+from vicbench.benchmark.sweep import SweepConfig, load_sweep, run_sweep
+from vicbench.benchmark.sweep.plan import episode_key, expand_sweep
 from vicbench.config_loading import override
 from vicbench.envs.disturbances import disturbance_from_mapping, paper_disturbances
 from vicbench.envs.params import TableCleaningParams

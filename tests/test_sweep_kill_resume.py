@@ -12,15 +12,13 @@ from pathlib import Path
 
 import pandas as pd
 import yaml
-from test_benchmark_fake_env import fake_env_ids
+from fakes.cleaning_env import fake_env_ids
+from helpers import env_with_tests_on_path
 
 from vicbench.benchmark import read_episodes_csv
-from vicbench.benchmark.sweep import load_sweep
-from vicbench.benchmark.sweep_plan import expand_sweep
-from vicbench.benchmark.sweep_run import run_sweep
+from vicbench.benchmark.sweep import expand_sweep, load_sweep, run_sweep
 
 WALL_CLOCK = ["wall_s", "ticks_per_s"]
-TESTS_DIR = Path(__file__).resolve().parent
 
 
 def _group_alive(pgid: int) -> list[int]:
@@ -51,9 +49,7 @@ def test_a_sigkilled_sweep_resumes_to_the_table_of_an_uninterrupted_run(tmp_path
     total = len(expand_sweep(load_sweep(sweep_file)).episodes)
     assert total == (2 + 1) * 2 * 2 * 2
     run_dir = tmp_path / "run"
-    # the tests' own modules (the fake env) on the workers' path, then the caller's PYTHONPATH
-    paths = [str(TESTS_DIR), *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
+    env = env_with_tests_on_path()  # the fake env importable in the workers
     cmd = [sys.executable, "-m", "vicbench.cli", "run", "--sweep", str(sweep_file), "--out", str(run_dir)]
     proc = subprocess.Popen(
         [*cmd, "--workers", "2", "--no-progress"],

@@ -175,8 +175,7 @@ def _backend_from_args(args: argparse.Namespace, suite: Any) -> Any:
 
 def _cmd_run_sweep(args: argparse.Namespace) -> int:
     from vicbench.benchmark.runner import sigterm_as_interrupt
-    from vicbench.benchmark.sweep import load_sweep
-    from vicbench.benchmark.sweep_run import run_sweep
+    from vicbench.benchmark.sweep import load_sweep, run_sweep
 
     clashing = [
         f"--{n.replace('_', '-')}" for n in ("policies", "conditions", "env_kwarg", "env_id") if getattr(args, n)
@@ -238,7 +237,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     suite = _suite_from_args(args)
     backend = _backend_from_args(args, suite)
     if args.extend:
-        from vicbench.benchmark.sweep_run import extend_run_folder
+        from vicbench.benchmark.run_folder import extend_run_folder
 
         extend_run_folder(out, suite)
     try:
@@ -279,15 +278,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 def _report_sweep(run_dir: Path) -> str:
     """On a sweep folder, also re-render the grouped summary and the sweep's figure; its markdown ("" if none)."""
-    from vicbench.benchmark.sweep_report import write_sweep_report
-    from vicbench.benchmark.sweep_run import read_sweep_file
+    from vicbench.benchmark.sweep import read_sweep_file, write_sweep_report
 
     plan = read_sweep_file(run_dir)
     return write_sweep_report(run_dir, plan).markdown if plan is not None else ""
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
-    from vicbench.config_loading import load_yaml
+    from vicbench.config_loading import from_mapping, load_yaml
     from vicbench.learning import GMMFitConfig, learn_from_directory
 
     out: Path = args.out
@@ -297,15 +295,13 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out: {str(out)!r} cannot be created: {str(out.parent)!r} is a file, not a folder")
     values: dict[str, Any] = {}
     if args.config is not None:
-        from vicbench.config_loading import load_yaml
-
         loaded = load_yaml(args.config, f"--config {str(args.config)!r}") or {}
         if not isinstance(loaded, dict):
             raise ConfigError(f"--config: expected a mapping of GMMFitConfig fields in {str(args.config)!r}")
         values.update(loaded)
     if args.n_components is not None:
         values["n_components"] = args.n_components
-    config = GMMFitConfig.from_dict(values)
+    config = from_mapping(GMMFitConfig, values)
     result = learn_from_directory(args.demos_dir, args.out, config)
     rep = result.report
     print(f"vicbench: fitted K = {rep.chosen_k} on {rep.n_samples} samples in {rep.fit_time_s:.1f} s -> {args.out}")

@@ -2,16 +2,19 @@
 
 :func:`from_mapping` builds a (possibly nested) frozen dataclass from a plain
 mapping, as read from YAML: nested dataclass fields take nested mappings,
-sequences become tuples, and a key that is not a field fails with an error
-naming the dotted path and listing the valid keys. :func:`override` applies
-dotted-key overrides on an existing config (``{"qp.k_min": [100, 100, 100]}``).
+sequences become tuples, a field declared with :func:`parsed` first passes its
+value through its parser (a suite's ``seeds: 3`` -> ``(0, 1, 2)``), and a key
+that is not a field fails with an error naming the dotted path and listing the
+valid keys. Every configuration (env params, disturbances, suites, GMM fits, RL
+training) loads through it. :func:`override` applies dotted-key overrides on an
+existing config (``{"qp.k_min": [100, 100, 100]}``).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import typing
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -21,6 +24,20 @@ from vicbench.errors import ConfigError
 from vicbench.validation import check_type
 
 T = TypeVar("T")
+
+PARSE_KEY: str = "vicbench.parse"
+"""Field metadata key of the parser :func:`from_mapping` applies to a field's raw value (see :func:`parsed`)."""
+
+
+def parsed(parse: Callable[[Any], Any], default: Any = dataclasses.MISSING, *, default_factory: Any = None) -> Any:
+    """A dataclass field whose raw mapping value :func:`from_mapping` passes through ``parse`` first.
+
+    For values a plain annotation cannot say: a count or a list (``seeds: 3``), names or mappings
+    (``policies: [LS, {name: OS}]``). ``parse`` returns the field's typed value or raises :class:`ConfigError`.
+    """
+    if default_factory is not None:
+        return dataclasses.field(default_factory=default_factory, metadata={PARSE_KEY: parse})
+    return dataclasses.field(default=default, metadata={PARSE_KEY: parse})
 
 
 def _field_types(cls: type) -> dict[str, Any]:
@@ -50,29 +67,48 @@ def _convert(value: Any, tp: Any, path: str) -> Any:
     return value
 
 
-def from_mapping(cls: type[T], mapping: Mapping[str, Any], path: str = "") -> T:
-    """Build dataclass ``cls`` from ``mapping``; unknown keys raise :class:`ConfigError`."""
+def _unknown_keys(where: str, unknown: list[str], valid: list[str]) -> ConfigError:
+    keys = ", ".join(repr(u) for u in unknown)
+    return ConfigError(f"{where}: unknown key{'s' if len(unknown) > 1 else ''} {keys}; valid keys: {', '.join(valid)}")
+
+
+def from_mapping(cls: type[T], mapping: Mapping[str, Any], path: str = "", *, source: str = "") -> T:
+    """Build dataclass ``cls`` from ``mapping``; unknown keys and mistyped values raise :class:`ConfigError`.
+
+    Args:
+        cls: the (frozen) dataclass.
+        mapping: field name -> raw value (nested mappings for nested dataclass fields).
+        path: dotted location of ``mapping`` in a larger document (prefixes the messages).
+        source: where the mapping comes from (a file name), prefixed to every error.
+    """
+    try:
+        return _from_mapping(cls, mapping, path)
+    except ConfigError as exc:
+        if source:
+            raise ConfigError(f"{source}: {exc}") from None
+        raise
+
+
+def _from_mapping(cls: type[T], mapping: Mapping[str, Any], path: str) -> T:
+    where = path or cls.__name__
     if not isinstance(mapping, Mapping):
-        raise ConfigError(f"{path or cls.__name__}: expected a mapping, got {type(mapping).__name__}")
-    names = {f.name for f in dataclasses.fields(cls) if f.init}
-    unknown = sorted(set(mapping) - names)
+        raise ConfigError(f"{where}: expected a mapping, got {type(mapping).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
+    unknown = [str(k) for k in mapping if k not in fields]
     if unknown:
-        where = f"{path}." if path else ""
-        raise ConfigError(
-            f"{cls.__name__}: unknown key(s) {', '.join(where + str(u) for u in unknown)}; "
-            f"valid keys: {', '.join(sorted(names))}"
-        )
+        raise _unknown_keys(where, unknown, list(fields))
     types = _field_types(cls)
-    kwargs = {
-        k: check_type(
-            f"{cls.__name__}.{k}", _convert(v, types.get(k, Any), f"{path}.{k}" if path else k), types.get(k, Any)
-        )
-        for k, v in mapping.items()
-    }
+    kwargs = {}
+    for k, v in mapping.items():
+        parse = fields[k].metadata.get(PARSE_KEY)
+        if parse is not None:
+            v = parse(v)
+        tp = types.get(k, Any)
+        kwargs[k] = check_type(f"{cls.__name__}.{k}", _convert(v, tp, f"{path}.{k}" if path else k), tp)
     try:
         return cls(**kwargs)
     except TypeError as exc:
-        raise ConfigError(f"{path or cls.__name__}: {exc}") from exc
+        raise ConfigError(f"{where}: {exc}") from exc
 
 
 def override(config: T, overrides: Mapping[str, Any]) -> T:
@@ -85,11 +121,9 @@ def override(config: T, overrides: Mapping[str, Any]) -> T:
         else:
             nested[head] = value
     names = {f.name for f in dataclasses.fields(config)}  # type: ignore[arg-type]
-    unknown = sorted(set(nested) - names)
+    unknown = [k for k in nested if k not in names]
     if unknown:
-        raise ConfigError(
-            f"{type(config).__name__}: unknown key(s) {', '.join(unknown)}; valid keys: {', '.join(sorted(names))}"
-        )
+        raise _unknown_keys(type(config).__name__, unknown, [f.name for f in dataclasses.fields(config)])  # type: ignore[arg-type]
     types = _field_types(type(config))
     changes: dict[str, Any] = {}
     for key, value in nested.items():

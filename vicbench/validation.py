@@ -70,6 +70,13 @@ def check_range(
     return v
 
 
+def check_count(name: str, value: Any, low: int = 1) -> int:
+    """Check that ``value`` is an integer (not a bool) ``>= low`` and return it: worker counts, draws, seeds."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ConfigError(f"{name}: expected an integer >= {low}, got {value!r}")
+    return value
+
+
 def check_all_in_range(
     name: str, arr: np.ndarray, low: float = -math.inf, high: float = math.inf, *, strict_low: bool = False
 ) -> np.ndarray:

@@ -1,7 +1,8 @@
-"""Execution backends: where the episodes of a sweep run, behind one interface.
+"""Execution backends: where the episodes of a run execute, behind one interface.
 
 * :class:`LocalBackend` (``--backend local``, the default): in-process for
-  one worker, else a local process pool (the runner's own pool).
+  one worker, else a :class:`~vicbench.benchmark.worker_pool.LocalProcessPool`
+  (one task per process, a dead process costs only its task, retried once).
 * :class:`RayBackend` (``--backend ray``): one Ray task per episode, on a
   running cluster (``address="ray://head:10001"``, ``"auto"`` or
   ``"HOST:6379"``) or on a local Ray started on demand with ``workers``
@@ -10,7 +11,7 @@
   need vicbench installed). A worker process that dies costs only the
   episode it was running: Ray runs that task again once
   (``max_retries=1``); if it dies again the episode is an ``env_error`` row
-  and the sweep goes on.
+  and the run goes on.
 
 Every backend runs the same :class:`~vicbench.benchmark.episode_task.EpisodeTask`
 objects through :func:`~vicbench.benchmark.episode.run_episode` (a fresh
@@ -20,6 +21,11 @@ depend on the backend nor on the number of workers.
 A backend's :meth:`Backend.run` calls ``done(task, row)`` in the calling
 process as each episode finishes, after its files are saved (atomically), in
 completion order; ``running(n)`` reports how many episodes are executing.
+The pieces every backend shares: :func:`run_and_save` (run one episode and
+save its files; the picklable unit of work of a worker process) and
+:func:`crash_row` (the failed row of an episode whose process died).
+The runner (:func:`~vicbench.benchmark.runner.run_suite`) only calls a
+backend; nothing here imports the runner.
 """
 
 from __future__ import annotations
@@ -35,7 +41,9 @@ from typing import Any, ClassVar, Protocol
 from vicbench.benchmark.episode import EpisodeOutcome, empty_row, run_episode
 from vicbench.benchmark.episode_task import EpisodeTask
 from vicbench.benchmark.store import save_episode
+from vicbench.benchmark.worker_pool import LocalProcessPool
 from vicbench.errors import ConfigError, VicbenchError
+from vicbench.validation import check_count
 
 __all__ = [
     "BACKENDS",
@@ -43,7 +51,9 @@ __all__ = [
     "EpisodeDone",
     "LocalBackend",
     "RayBackend",
+    "crash_row",
     "make_backend",
+    "run_and_save",
 ]
 
 BACKENDS: tuple[str, ...] = ("local", "ray")
@@ -65,10 +75,23 @@ class Backend(Protocol):
         ...
 
 
-def _check_workers(workers: Any) -> int:
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ConfigError(f"workers: expected an integer >= 1, got {workers!r}")
-    return workers
+def run_and_save(task: EpisodeTask, run_dir: str) -> dict[str, Any]:
+    """Run one episode and save its files; return its row. The unit of work of every local executor."""
+    outcome = run_episode(task)
+    save_episode(run_dir, outcome)
+    return outcome.row
+
+
+def crash_row(task: EpisodeTask, run_dir: str, reason: str) -> dict[str, Any]:
+    """Save and return the failed row of ``task`` whose process died (``env_error``, the reason in ``error``)."""
+    row = empty_row(task)
+    row["status"] = "env_error"
+    row["error"] = (
+        f"the worker process running this episode died ({reason}); the episode was retried once in a fresh "
+        "process; a policy or env that calls os._exit or crashes the interpreter causes this"
+    )
+    save_episode(run_dir, EpisodeOutcome(task, row))
+    return row
 
 
 @dataclass(frozen=True)
@@ -85,19 +108,29 @@ class LocalBackend:
     name: ClassVar[str] = "local"
 
     def __post_init__(self) -> None:
-        _check_workers(self.workers)
+        check_count("workers", self.workers)
 
     def run(
         self, tasks: Sequence[EpisodeTask], run_dir: Path, done: EpisodeDone, running: Callable[[int], None]
     ) -> None:
-        """Run ``tasks`` with the runner's serial loop or its process pool."""
-        from vicbench.benchmark import runner  # the pool lives with the runner (no import cycle at load time)
-
+        """Run ``tasks`` one after the other in this process (one worker or one task), else on the pool."""
         todo = list(tasks)
         if self.workers == 1 or len(todo) == 1:
-            runner._run_serial(todo, run_dir, running, done)
-        else:
-            runner._run_parallel(todo, run_dir, self.workers, self.start_method, running, done)
+            for task in todo:
+                running(1)
+                row = run_and_save(task, str(run_dir))
+                running(0)
+                done(task, row)
+            return
+        LocalProcessPool(self.workers, self.start_method).run(
+            todo,
+            run_and_save,
+            (str(run_dir),),
+            key=lambda t: t.key,
+            on_done=done,
+            on_crash=lambda task, reason: crash_row(task, str(run_dir), reason),
+            on_running=running,
+        )
 
 
 def ray_episode(task: EpisodeTask) -> EpisodeOutcome:
@@ -159,11 +192,10 @@ class RayBackend:
     name: ClassVar[str] = "ray"
 
     def __post_init__(self) -> None:
-        _check_workers(self.workers)
+        check_count("workers", self.workers)
         if self.address is not None and (not isinstance(self.address, str) or not self.address.strip()):
             raise ConfigError(f"address: expected a Ray address such as 'auto' or 'HOST:6379', got {self.address!r}")
-        if isinstance(self.max_retries, bool) or not isinstance(self.max_retries, int) or self.max_retries < 0:
-            raise ConfigError(f"max_retries: expected an integer >= 0, got {self.max_retries!r}")
+        check_count("max_retries", self.max_retries, low=0)
 
     def _connect(self, ray: Any) -> bool:
         """Initialise Ray if needed; return whether this call started it (and must shut it down)."""
@@ -194,8 +226,6 @@ class RayBackend:
         """Submit every task, then save and report each outcome as it arrives."""
         ray = _import_ray()
         from ray.exceptions import NodeDiedError, ObjectLostError, RayError, TaskCancelledError, WorkerCrashedError
-
-        from vicbench.benchmark.runner import crash_row  # the runner's row for an episode whose worker died
 
         lost_errors = (WorkerCrashedError, NodeDiedError, ObjectLostError)
 

@@ -119,7 +119,7 @@ def run_episode(task: EpisodeTask) -> EpisodeOutcome:
         while True:
             try:
                 action = policy.act(obs)
-            except SystemExit as exc:  # a plug-in must not end the sweep: this episode fails, the rest goes on
+            except SystemExit as exc:  # a plug-in must not end the run: this episode fails, the rest goes on
                 raise PolicyError(f"act() called sys.exit({exc.code!r}) at decision {decisions + 1}") from exc
             obs, _reward, terminated, truncated, _info = env.step(action)
             decisions += 1

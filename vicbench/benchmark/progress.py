@@ -1,4 +1,4 @@
-"""The sweep's progress display: episodes done / running / failed, with rate and ETA (tqdm, on stderr)."""
+"""A run's progress display: episodes done / running / failed, with rate and ETA (tqdm, on stderr)."""
 
 from __future__ import annotations
 
@@ -6,11 +6,11 @@ from types import TracebackType
 
 from tqdm.auto import tqdm
 
-__all__ = ["SweepProgress"]
+__all__ = ["EpisodeProgress"]
 
 
-class SweepProgress:
-    """A progress bar over the episodes of a sweep; a silent no-op when ``enabled`` is false.
+class EpisodeProgress:
+    """A progress bar over the episodes of a run; a silent no-op when ``enabled`` is false.
 
     Args:
         total: episodes in the suite.
@@ -52,7 +52,7 @@ class SweepProgress:
         if self._bar is not None:
             self._bar.close()
 
-    def __enter__(self) -> SweepProgress:
+    def __enter__(self) -> EpisodeProgress:
         return self
 
     def __exit__(

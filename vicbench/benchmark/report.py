@@ -1,7 +1,7 @@
 """Tables and figures of a run directory, (re)built from the saved episode files alone.
 
 :func:`write_report` is what ``vicbench report RUN_DIR`` runs and what the
-runner calls at the end of a sweep: nothing is re-simulated. Every output is
+runner calls at the end of a run: nothing is re-simulated. Every output is
 written atomically.
 """
 
@@ -14,6 +14,7 @@ import platform
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -22,6 +23,7 @@ from vicbench.benchmark.figures import episode_figure, summary_figure
 from vicbench.benchmark.store import StoredEpisode, check_episode_key, episode_state, stored_episodes
 from vicbench.benchmark.suite import SuiteConfig
 from vicbench.benchmark.tables import episodes_frame, summary_frame, summary_markdown, windows_frame
+from vicbench.config_loading import from_mapping
 from vicbench.errors import ConfigError, DataFormatError
 from vicbench.io_atomic import atomic_write_bytes, atomic_write_text
 
@@ -32,6 +34,7 @@ __all__ = [
     "Report",
     "package_versions",
     "read_config",
+    "read_config_document",
     "write_config",
     "write_report",
 ]
@@ -110,15 +113,33 @@ def write_config(run_dir: str | Path, suite: SuiteConfig, inputs: dict[str, str]
     return path
 
 
-def read_config(run_dir: str | Path) -> SuiteConfig | None:
-    """The suite of ``config.json`` (``None`` if the file does not exist)."""
+def read_config_document(run_dir: str | Path) -> dict[str, Any] | None:
+    """The JSON document of ``config.json`` (``None`` if the file does not exist).
+
+    Raises:
+        DataFormatError: the file cannot be read or is not a JSON object.
+    """
     path = Path(run_dir) / CONFIG_FILE
     if not path.is_file():
         return None
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-        return SuiteConfig.from_dict(doc["suite"], source=str(path))
-    except (OSError, ValueError, KeyError, TypeError, ConfigError) as exc:
+    except (OSError, ValueError) as exc:
+        raise DataFormatError(f"{path}: not a readable run config ({exc})") from exc
+    if not isinstance(doc, dict):
+        raise DataFormatError(f"{path}: not a readable run config (a JSON {type(doc).__name__}, not an object)")
+    return doc
+
+
+def read_config(run_dir: str | Path) -> SuiteConfig | None:
+    """The suite of ``config.json`` (``None`` if the file does not exist)."""
+    doc = read_config_document(run_dir)
+    if doc is None:
+        return None
+    path = Path(run_dir) / CONFIG_FILE
+    try:
+        return from_mapping(SuiteConfig, doc["suite"], source=str(path))
+    except (KeyError, TypeError, ConfigError) as exc:
         raise DataFormatError(f"{path}: not a readable run config ({exc})") from exc
 
 

@@ -13,6 +13,11 @@ does before writing anything:
 * the folder is locked (``.vicbench.lock``, an OS advisory lock released when
   the process ends, however it ends) for as long as the run owns it: a second
   run, or a ``report``, on the same folder meanwhile is refused.
+
+:func:`extend_run_folder` lets a grown suite (more seeds, policies,
+conditions) run into the folder of a smaller one. :func:`describe_changes` is
+the one way a folder's stored configuration is compared with a new one
+(here and in :mod:`vicbench.benchmark.sweep.run`).
 """
 
 from __future__ import annotations
@@ -26,8 +31,10 @@ from typing import Any
 
 from vicbench import __version__
 from vicbench.benchmark.dependencies import dependency_digests
+from vicbench.benchmark.episode_task import suite_tasks
+from vicbench.benchmark.report import read_config, read_config_document, write_config
 from vicbench.benchmark.suite import SuiteConfig
-from vicbench.errors import ConfigError
+from vicbench.errors import ConfigError, DataFormatError
 from vicbench.io_atomic import to_jsonable
 
 try:
@@ -36,10 +43,14 @@ except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
 __all__ = [
+    "EXECUTION_FIELDS",
     "LOCK_FILE",
     "RESULT_NEUTRAL_KEYS",
+    "check_extension",
     "claim_run_folder",
     "config_differences",
+    "describe_changes",
+    "extend_run_folder",
     "lock_run_folder",
     "suite_inputs",
 ]
@@ -47,6 +58,8 @@ __all__ = [
 LOCK_FILE: str = ".vicbench.lock"
 RESULT_NEUTRAL_KEYS: tuple[str, ...] = ("workers", "start_method", "figures", "description")
 """Suite fields that may differ between runs sharing a folder (they do not change any result)."""
+EXECUTION_FIELDS: tuple[str, ...] = ("workers", "start_method")
+"""Suite fields that say how to run, not what: ``--extend`` and a sweep's resume ignore their changes."""
 
 _RUN_ENTRIES = {
     "config.json",
@@ -69,48 +82,66 @@ def suite_inputs(suite: SuiteConfig) -> dict[str, str]:
     return {**dict(sorted(digests.items())), "vicbench": __version__}
 
 
-def config_differences(stored: dict[str, Any], suite: SuiteConfig, inputs: dict[str, str]) -> list[str]:
-    """One line per difference between a folder's ``config.json`` document and this run's configuration."""
-    diffs: list[str] = []
-    old_suite = stored.get("suite") if isinstance(stored.get("suite"), dict) else {}
-    # Compared as JSON values, as the folder stored them (a tuple here is a list there).
-    new_suite = json.loads(json.dumps(to_jsonable(suite.to_dict()), sort_keys=True))
-    for key in sorted(set(old_suite) | set(new_suite)):
-        if key in RESULT_NEUTRAL_KEYS:
-            continue
-        if old_suite.get(key) != new_suite.get(key):
-            diffs.append(f"{key}: {_short(old_suite.get(key))} in the folder, {_short(new_suite.get(key))} now")
-    old_inputs = stored.get("inputs") if isinstance(stored.get("inputs"), dict) else None
-    if old_inputs is not None:
-        for name in sorted(set(old_inputs) | set(inputs)):
-            a, b = old_inputs.get(name), inputs.get(name)
-            if a == b:
+def _short(value: Any) -> str:
+    text = json.dumps(value, sort_keys=True)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def describe_changes(old: Any, new: Any, path: str = "", *, ignore: tuple[str, ...] = ()) -> list[str]:
+    """``"field: old -> new"`` for every leaf that differs between two JSON documents (``ignore``: top-level keys)."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out: list[str] = []
+        for k in sorted(set(old) | set(new), key=str):
+            if not path and k in ignore:
                 continue
-            if name == "vicbench":
-                diffs.append(f"vicbench version: {a} in the folder, {b} now")
-            elif a is None or b is None:
-                diffs.append(
-                    f"file {name!r}: {'not used' if a is None else 'used'} in the folder, "
-                    f"{'not used' if b is None else 'used'} now"
-                )
+            sub = f"{path}.{k}" if path else str(k)
+            if k not in old:
+                out.append(f"{sub}: (absent) -> {_short(new[k])}")
+            elif k not in new:
+                out.append(f"{sub}: {_short(old[k])} -> (absent)")
             else:
-                diffs.append(f"file {name!r}: its content changed since the folder's run")
+                out.extend(describe_changes(old[k], new[k], sub))
+        return out
+    if old != new:
+        return [f"{path or '(top)'}: {_short(old)} -> {_short(new)}"]
+    return []
+
+
+def _changed_inputs(old: dict[str, str], new: dict[str, str]) -> list[str]:
+    """One line per named file (or the vicbench version) whose digest differs."""
+    diffs = []
+    for name in sorted(set(old) | set(new)):
+        a, b = old.get(name), new.get(name)
+        if a == b:
+            continue
+        if name == "vicbench":
+            diffs.append(f"vicbench version: {a} -> {b}")
+        elif a is None or b is None:
+            use = ("not used" if a is None else "used", "not used" if b is None else "used")
+            diffs.append(f"file {name!r}: {use[0]} -> {use[1]}")
+        else:
+            diffs.append(f"file {name!r}: its content changed since the folder's run")
     return diffs
 
 
-def _short(value: Any) -> str:
-    text = json.dumps(value, sort_keys=True)
-    return text if len(text) <= 120 else text[:117] + "..."
+def config_differences(stored: dict[str, Any], suite: SuiteConfig, inputs: dict[str, str]) -> list[str]:
+    """One line per difference (folder's value -> this run's) between a folder's ``config.json`` and this run."""
+    old_suite = stored.get("suite") if isinstance(stored.get("suite"), dict) else {}
+    # Compared as JSON values, as the folder stored them (a tuple here is a list there).
+    new_suite = json.loads(json.dumps(to_jsonable(suite.to_dict()), sort_keys=True))
+    diffs = describe_changes(old_suite, new_suite, ignore=RESULT_NEUTRAL_KEYS)
+    old_inputs = stored.get("inputs") if isinstance(stored.get("inputs"), dict) else None
+    if old_inputs is not None:
+        diffs.extend(_changed_inputs(old_inputs, inputs))
+    return diffs
 
 
-def _read_run_config(path: Path) -> dict[str, Any] | None:
+def _read_run_config(run_dir: Path) -> dict[str, Any] | None:
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        doc = read_config_document(run_dir)
+    except DataFormatError:
         return None
-    if isinstance(doc, dict) and doc.get("format") == "vicbench.run_config":
-        return doc
-    return None
+    return doc if doc is not None and doc.get("format") == "vicbench.run_config" else None
 
 
 def check_run_folder(run_dir: Path, suite: SuiteConfig, inputs: dict[str, str]) -> None:
@@ -127,8 +158,7 @@ def check_run_folder(run_dir: Path, suite: SuiteConfig, inputs: dict[str, str]) 
     entries = {p.name for p in run_dir.iterdir()}
     if not entries or (entries <= {LOCK_FILE, "episodes"} and not any((run_dir / "episodes").glob("*"))):
         return
-    config = run_dir / "config.json"
-    doc = _read_run_config(config) if config.is_file() else None
+    doc = _read_run_config(run_dir)
     if doc is None:
         raise ConfigError(
             f"--out: {str(run_dir)!r} is a non-empty folder that is not a vicbench run folder "
@@ -138,7 +168,7 @@ def check_run_folder(run_dir: Path, suite: SuiteConfig, inputs: dict[str, str]) 
     diffs = config_differences(doc, suite, inputs)
     if diffs:
         raise ConfigError(
-            f"--out: {str(run_dir)!r} holds a run of a different configuration ({'; '.join(diffs)}); "
+            f"--out: {str(run_dir)!r} holds a run of a different configuration (folder -> now: {'; '.join(diffs)}); "
             "a folder never mixes configurations: use another --out"
         )
 
@@ -181,3 +211,48 @@ def claim_run_folder(run_dir: str | Path, suite: SuiteConfig) -> Iterator[dict[s
     with lock_run_folder(run_dir):
         check_run_folder(run_dir, suite, inputs)  # again, now that no other run can change it
         yield inputs
+
+
+def check_extension(run_dir: Path, doc: dict[str, Any], suite: SuiteConfig, inputs: dict[str, str]) -> None:
+    """Every episode the folder's configuration has is in ``suite``, unchanged (same key, same fingerprint)."""
+    old_suite = read_config(run_dir)
+    assert old_suite is not None  # the caller read the document
+    old_inputs = doc.get("inputs") if isinstance(doc.get("inputs"), dict) else {}
+    changed = [k for k, v in old_inputs.items() if inputs.get(k) != v]
+    if changed:
+        what = ", ".join("the vicbench version" if k == "vicbench" else f"file {k!r}" for k in changed)
+        raise ConfigError(
+            f"--extend: {run_dir} cannot be extended: {what} changed since its episodes ran; choose another --out"
+        )
+    new_tasks = {t.key: t.fingerprint() for t in suite_tasks(suite)}
+    lost = [t.key for t in suite_tasks(old_suite) if new_tasks.get(t.key) != t.fingerprint()]
+    if lost:
+        changes = describe_changes(old_suite.to_dict(), suite.to_dict(), ignore=EXECUTION_FIELDS)
+        raise ConfigError(
+            f"--extend only adds episodes, but {len(lost)} episode(s) of {run_dir} would change or be dropped "
+            f"(e.g. {lost[0]}; changed: {'; '.join(changes[:6]) or 'the episodes'}); choose another --out"
+        )
+
+
+def extend_run_folder(run_dir: str | Path, suite: SuiteConfig) -> bool:
+    """Let ``suite`` run into a folder of a smaller suite: check, then record ``suite`` as the folder's config.
+
+    A no-op (``False``) when the folder has no config yet. Otherwise every episode of the folder's suite
+    must be in ``suite`` with the same key and fingerprint, and no file the folder's suite named (nor the
+    vicbench version) may have changed; then ``config.json`` is rewritten for ``suite`` (``True``), and
+    :func:`~vicbench.benchmark.runner.run_suite` resumes the folder and runs only the new episodes.
+
+    Raises:
+        ConfigError: the new suite would change or drop episodes already in the folder (named).
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        return False
+    with lock_run_folder(run_dir):
+        doc = read_config_document(run_dir)
+        if doc is None:
+            return False
+        inputs = suite_inputs(suite)
+        check_extension(run_dir, doc, suite, inputs)
+        write_config(run_dir, suite, inputs)
+    return True

@@ -1,4 +1,4 @@
-"""The sweep: every episode of a suite, resumable, in-process or over local worker processes.
+"""Running a suite: every episode of it into one run folder, resumably, on a backend.
 
 :func:`run_suite` checks the suite (policy names resolve, env ids are
 registered), writes ``config.json``, skips the episodes already finished in
@@ -8,11 +8,10 @@ the tables and figures (:func:`~vicbench.benchmark.report.write_report`).
 Each episode is a fresh ``gym.make`` + ``env.reset(seed=seed)``, so results
 do not depend on the number of workers nor on the order episodes run in.
 
-Pieces an executor backend can wrap: :func:`run_and_save` runs one episode
-and saves its files, returning its row (the unit of work, picklable);
-:func:`crash_row` turns an episode whose process died into its failed row;
-:class:`~vicbench.benchmark.worker_pool.LocalProcessPool` is the local pool
-(one task per process, a dead process costs only its task, retried once);
+Where the episodes execute is the backend's business
+(:mod:`~vicbench.benchmark.backends`: the serial loop, the local process
+pool, Ray); the runner only decides which episodes to run, calls the
+backend and counts what comes back.
 :func:`~vicbench.benchmark.run_folder.claim_run_folder` guards and locks the
 run folder.
 """
@@ -29,23 +28,19 @@ from typing import Any
 
 from vicbench.benchmark.backends import Backend, LocalBackend
 from vicbench.benchmark.environments import resolve_env_id
-from vicbench.benchmark.episode import EpisodeOutcome, empty_row, run_episode
 from vicbench.benchmark.episode_task import EpisodeTask, suite_tasks
-from vicbench.benchmark.progress import SweepProgress
+from vicbench.benchmark.progress import EpisodeProgress
 from vicbench.benchmark.report import Report, write_config, write_report
 from vicbench.benchmark.run_folder import claim_run_folder
-from vicbench.benchmark.store import episode_state, save_episode
+from vicbench.benchmark.store import episode_state
 from vicbench.benchmark.suite import SuiteConfig
-from vicbench.benchmark.worker_pool import LocalProcessPool
-from vicbench.errors import ConfigError
 from vicbench.policies.registry import resolve_policy
+from vicbench.validation import check_count
 
 __all__ = [
     "EpisodeCallback",
-    "SweepResult",
+    "SuiteResult",
     "check_suite",
-    "crash_row",
-    "run_and_save",
     "run_suite",
     "sigterm_as_interrupt",
 ]
@@ -55,7 +50,7 @@ EpisodeCallback = Callable[[dict[str, Any]], None]
 
 
 @dataclass
-class SweepResult:
+class SuiteResult:
     """Outcome of :func:`run_suite`.
 
     Attributes:
@@ -83,25 +78,6 @@ def check_suite(suite: SuiteConfig) -> None:
         resolve_env_id(suite.env_id(c))
 
 
-def run_and_save(task: EpisodeTask, run_dir: str) -> dict[str, Any]:
-    """Run one episode and save its files; return its row. The unit of work of every executor."""
-    outcome = run_episode(task)
-    save_episode(run_dir, outcome)
-    return outcome.row
-
-
-def crash_row(task: EpisodeTask, run_dir: str, reason: str) -> dict[str, Any]:
-    """Save and return the failed row of ``task`` whose process died (``env_error``, the reason in ``error``)."""
-    row = empty_row(task)
-    row["status"] = "env_error"
-    row["error"] = (
-        f"the worker process running this episode died ({reason}); the episode was retried once in a fresh "
-        "process; a policy or env that calls os._exit or crashes the interpreter causes this"
-    )
-    save_episode(run_dir, EpisodeOutcome(task, row))
-    return row
-
-
 @contextlib.contextmanager
 def sigterm_as_interrupt() -> Iterator[None]:
     """Within the body, SIGTERM (what ``timeout`` and ``kill`` send) raises ``KeyboardInterrupt`` like SIGINT."""
@@ -119,39 +95,6 @@ def sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _run_serial(
-    todo: list[EpisodeTask],
-    run_dir: Path,
-    running: Callable[[int], None],
-    done: Callable[[EpisodeTask, dict[str, Any]], None],
-) -> None:
-    for task in todo:
-        running(1)
-        row = run_and_save(task, str(run_dir))
-        running(0)
-        done(task, row)
-
-
-def _run_parallel(
-    todo: list[EpisodeTask],
-    run_dir: Path,
-    workers: int,
-    start_method: str,
-    running: Callable[[int], None],
-    done: Callable[[EpisodeTask, dict[str, Any]], None],
-) -> None:
-    pool = LocalProcessPool(workers, start_method)
-    pool.run(
-        todo,
-        run_and_save,
-        (str(run_dir),),
-        key=lambda t: t.key,
-        on_done=done,
-        on_crash=lambda task, reason: crash_row(task, str(run_dir), reason),
-        on_running=running,
-    )
-
-
 def run_suite(
     suite: SuiteConfig,
     run_dir: str | Path,
@@ -162,7 +105,7 @@ def run_suite(
     retry_failed: bool = False,
     on_episode: EpisodeCallback | None = None,
     backend: Backend | None = None,
-) -> SweepResult:
+) -> SuiteResult:
     """Run every episode of ``suite`` into ``run_dir``, resuming what is already there.
 
     Args:
@@ -173,28 +116,26 @@ def run_suite(
         report: write the tables and figures at the end.
         retry_failed: rerun finished episodes whose status is not ok (default: keep them).
         on_episode: callback run after each episode is saved (may raise, e.g.
-            ``KeyboardInterrupt``, to stop the sweep: saved episodes are kept).
+            ``KeyboardInterrupt``, to stop the run: saved episodes are kept).
         backend: where the episodes run (:mod:`~vicbench.benchmark.backends`); default a
             :class:`~vicbench.benchmark.backends.LocalBackend` with ``workers`` processes.
 
     SIGTERM is handled like SIGINT (``KeyboardInterrupt``: workers stopped, saved episodes kept).
 
     Returns:
-        The :class:`SweepResult`.
+        The :class:`SuiteResult`.
 
     Raises:
         ConfigError: a policy name or env id does not resolve; ``run_dir`` is a file, a non-empty
             folder that is not a run folder, a folder of another configuration, or in use by another run.
     """
-    n_workers = suite.workers if workers is None else workers
-    if isinstance(n_workers, bool) or not isinstance(n_workers, int) or n_workers < 1:
-        raise ConfigError(f"workers: expected an integer >= 1, got {n_workers!r}")
+    n_workers = check_count("workers", suite.workers if workers is None else workers)
     check_suite(suite)
     with sigterm_as_interrupt(), claim_run_folder(run_dir, suite) as inputs:
-        return _sweep(suite, Path(run_dir), inputs, n_workers, progress, report, retry_failed, on_episode, backend)
+        return _run(suite, Path(run_dir), inputs, n_workers, progress, report, retry_failed, on_episode, backend)
 
 
-def _sweep(
+def _run(
     suite: SuiteConfig,
     run_dir: Path,
     inputs: dict[str, str],
@@ -204,9 +145,9 @@ def _sweep(
     retry_failed: bool,
     on_episode: EpisodeCallback | None,
     backend: Backend | None,
-) -> SweepResult:
+) -> SuiteResult:
     write_config(run_dir, suite.replace(workers=n_workers), inputs)
-    result = SweepResult(run_dir)
+    result = SuiteResult(run_dir)
     todo: list[EpisodeTask] = []
     for task in suite_tasks(suite):
         stored, damaged = episode_state(run_dir, task)
@@ -219,7 +160,7 @@ def _sweep(
             if stored.row["status"] != "ok":
                 result.failed.append(task.key)
 
-    with SweepProgress(len(todo) + len(result.skipped), len(result.skipped), enabled=progress) as bar:
+    with EpisodeProgress(len(todo) + len(result.skipped), len(result.skipped), enabled=progress) as bar:
 
         def done(task: EpisodeTask, row: dict[str, Any]) -> None:
             ok = row["status"] == "ok"

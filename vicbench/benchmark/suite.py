@@ -31,9 +31,10 @@ from pathlib import Path
 from typing import Any
 
 from vicbench import ENV_IDS
-from vicbench.config_loading import load_yaml
+from vicbench.config_loading import from_mapping, load_yaml, parsed
 from vicbench.errors import ConfigError
 from vicbench.policies.registry import policy_label
+from vicbench.validation import check_count
 
 __all__ = [
     "DEFAULT_ENV_IDS",
@@ -61,12 +62,6 @@ MAX_SEED: int = 2**63 - 1
 """Largest seed (an int64 in the CSV tables)."""
 
 _LABEL_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
-
-
-def _check_keys(where: str, values: Mapping[str, Any], known: Sequence[str]) -> None:
-    unknown = [k for k in values if k not in known]
-    if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; valid keys: {', '.join(known)}")
 
 
 def _json_mapping(where: str, value: Any) -> dict[str, Any]:
@@ -125,10 +120,10 @@ class PolicySpec:
         if isinstance(value, str):
             return cls(value)
         if isinstance(value, Mapping):
-            _check_keys("policies[]", value, ("name", "params", "label"))
             if "name" not in value:
                 raise ConfigError(f"policies[]: missing key 'name' in {dict(value)!r}")
-            return cls(value["name"], value.get("params") or {}, value.get("label") or "")
+            fields = {**value, "params": value.get("params") or {}, "label": value.get("label") or ""}
+            return from_mapping(cls, fields, "policies[]")
         raise ConfigError(f"policies[]: expected a name or a mapping, got {type(value).__name__} {value!r}")
 
     def to_dict(self) -> dict[str, Any]:
@@ -158,12 +153,16 @@ def _seeds(value: Any) -> tuple[int, ...]:
     raise ConfigError(f"seeds: expected an integer N >= 1 or a list of integers, got {value!r}")
 
 
+def _policy_specs(value: Any) -> tuple[PolicySpec, ...]:
+    if isinstance(value, str) or not isinstance(value, Sequence):
+        raise ConfigError(f"policies: expected a list, got {value!r}")
+    return tuple(PolicySpec.from_value(p) for p in value)
+
+
 def _positive_int(name: str, value: Any, *, optional: bool = False) -> int | None:
     if value is None and optional:
         return None
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise ConfigError(f"{name}: expected an integer >= 1, got {value!r}")
-    return value
+    return check_count(name, value)
 
 
 @dataclass(frozen=True)
@@ -190,9 +189,9 @@ class SuiteConfig:
 
     name: str = "suite"
     description: str = ""
-    policies: tuple[PolicySpec, ...] = (PolicySpec("LS"), PolicySpec("HS"), PolicySpec("OS"))
+    policies: tuple[PolicySpec, ...] = parsed(_policy_specs, (PolicySpec("LS"), PolicySpec("HS"), PolicySpec("OS")))
     conditions: tuple[str, ...] = ("nominal", "disturbed")
-    seeds: tuple[int, ...] = (0, 1, 2)
+    seeds: tuple[int, ...] = parsed(_seeds, (0, 1, 2))
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     condition_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
     env_ids: dict[str, str] = field(default_factory=dict)
@@ -272,7 +271,7 @@ class SuiteConfig:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON/YAML-able form accepted by :meth:`from_dict`."""
+        """JSON/YAML-able form, read back by :func:`~vicbench.config_loading.from_mapping`."""
         return {
             "name": self.name,
             "description": self.description,
@@ -287,26 +286,6 @@ class SuiteConfig:
             "max_decisions": self.max_decisions,
             "figures": self.figures,
         }
-
-    @classmethod
-    def from_dict(cls, values: Mapping[str, Any], *, source: str = "suite") -> SuiteConfig:
-        """Build from a mapping (e.g. parsed YAML); unknown keys raise :class:`ConfigError` naming them."""
-        if not isinstance(values, Mapping):
-            raise ConfigError(f"{source}: expected a mapping at the top level, got {type(values).__name__}")
-        known = [f.name for f in dataclasses.fields(cls)]
-        _check_keys(source, values, known)
-        kw = dict(values)
-        try:
-            if "policies" in kw:
-                pol = kw["policies"]
-                if isinstance(pol, str) or not isinstance(pol, Sequence):
-                    raise ConfigError(f"policies: expected a list, got {pol!r}")
-                kw["policies"] = tuple(PolicySpec.from_value(p) for p in pol)
-            if "conditions" in kw and isinstance(kw["conditions"], list):
-                kw["conditions"] = tuple(kw["conditions"])
-            return cls(**kw)
-        except ConfigError as exc:
-            raise ConfigError(f"{source}: {exc}") from None
 
 
 def builtin_suites() -> dict[str, Path]:
@@ -344,4 +323,4 @@ def load_suite(path_or_name: str | Path) -> SuiteConfig:
             f"suite {str(path)!r}: the file is empty; give at least 'policies', 'conditions' and 'seeds' "
             "(see the built-in 'default' suite)"
         )
-    return SuiteConfig.from_dict(values, source=str(path))
+    return from_mapping(SuiteConfig, values, source=str(path))

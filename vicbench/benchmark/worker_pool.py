@@ -7,7 +7,7 @@ which task a process was running:
 * a process that dies (``os._exit``, a segfault, the OOM killer) costs only
   its own task: the task is retried once in a fresh process, and if it kills
   that one too, ``on_crash(task, reason)`` turns it into a failed row; the
-  pool replaces the process and the sweep goes on;
+  pool replaces the process and the run goes on;
 * a worker exits as soon as its parent is gone (``PR_SET_PDEATHSIG`` on
   Linux, and a watchdog thread polling the parent's pid everywhere), so a
   SIGKILL of the parent leaves no orphan behind; workers ignore SIGINT (the

@@ -103,23 +103,8 @@ class TrainConfig:
         return kw
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready mapping (round-trips through :meth:`from_dict`)."""
+        """JSON-ready mapping (read back by :func:`~vicbench.config_loading.from_mapping`)."""
         d = dataclasses.asdict(self)
         d["eval_conditions"] = list(self.eval_conditions)
         d["net_arch"] = list(self.net_arch)
         return d
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
-        """From :meth:`to_dict`'s mapping; unknown keys raise :class:`ConfigError`."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(f"train config: unknown key(s) {unknown}; valid keys: {sorted(known)}")
-        values = dict(data)
-        if isinstance(values.get("reward"), dict):
-            values["reward"] = RLRewardWeights(**values["reward"])
-        for key in ("eval_conditions", "net_arch"):
-            if key in values:
-                values[key] = tuple(values[key])
-        return cls(**values)

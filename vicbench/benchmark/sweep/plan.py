@@ -28,7 +28,7 @@ import numpy as np
 
 from vicbench.benchmark.episode_task import EpisodeTask, suite_tasks
 from vicbench.benchmark.suite import PolicySpec, SuiteConfig
-from vicbench.benchmark.sweep import Axis, SweepConfig, find_disturbance
+from vicbench.benchmark.sweep.config import Axis, SweepConfig, find_disturbance
 from vicbench.errors import ConfigError
 
 __all__ = ["SweepEpisode", "SweepPlan", "Variant", "episode_key", "expand_sweep"]

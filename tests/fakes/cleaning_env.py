@@ -7,8 +7,8 @@ the reference along x (with a stick-slip sawtooth when pressing hard), a
 disturbed variant lifts the table; exceeding ``F_max`` is a safety stop. The
 force readings carry seeded noise, so determinism tests are meaningful.
 
-Env ids are given as ``"test_benchmark_fake_env:<id>"`` so that worker
-processes register them on import, as ``gym.make`` does.
+Env ids are given as ``"fakes.cleaning_env:<id>"`` (``tests/`` on the path) so that worker
+processes register them on import, as ``gym.make`` does. Its own checks: ``tests/test_fake_env.py``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import pytest
 from gymnasium import spaces
 
 from vicbench.episode_record import EpisodeRecord
@@ -247,28 +246,3 @@ def register_fake_envs() -> None:
 
 
 register_fake_envs()
-
-
-# --- checks of the fake itself -----------------------------------------------------------------------
-
-
-@pytest.mark.filterwarnings("ignore:.*Box (action|observation) space:UserWarning")
-@pytest.mark.parametrize("env_id", [NOMINAL_ID, DISTURBED_ID])
-def test_fake_env_passes_gymnasium_checker(env_id: str) -> None:
-    from gymnasium.utils.env_checker import check_env
-
-    env = gym.make(env_id)
-    check_env(env.unwrapped, skip_render_check=True)
-
-
-def test_fake_env_episode_produces_a_record() -> None:
-    env = gym.make(DISTURBED_ID)
-    env.reset(seed=1)
-    done, steps = False, 0
-    while not done:
-        _, _, term, trunc, info = env.step(env.unwrapped.params.qp.k_max_array)
-        done = term or trunc
-        steps += 1
-    rec = env.unwrapped.episode_record()
-    assert rec.safety_stop and info["safety_stop"]  # HS on the lifted table exceeds F_max
-    assert 0 < rec.steps < env.unwrapped.n_ticks

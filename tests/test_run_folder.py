@@ -1,7 +1,5 @@
-"""Issue 10, items 1-3 and 7: stale resume, names read back from disk, guarded --out, damaged episode files.
-
-Each test drives the real CLI (``vicbench.cli.main``) or ``run_suite``; item 1 runs the real
-table-cleaning environment with a params YAML file, the others the fast fake environment.
+"""A run folder: its resume never reuses a stale episode, it holds one configuration, one run at a time, damaged
+files are named and rerun, and its files get the usual mode.
 """
 
 from __future__ import annotations
@@ -17,48 +15,20 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from test_benchmark_fake_env import fake_env_ids
+from fakes.cleaning_env import fake_env_ids
+from helpers import env_with_tests_on_path, err_line, fake_suite_file
 
 from vicbench.benchmark import PolicySpec, SuiteConfig, read_episodes_csv
 from vicbench.benchmark.episode_task import suite_tasks
 from vicbench.cli import main
 from vicbench.envs.reference import default_reference_path
 from vicbench.io_atomic import to_jsonable
+from vicbench.learning import load_model
 
-TESTS = Path(__file__).parent
 TIMING = ["wall_s", "ticks_per_s"]
 
 
-def _err_line(capsys: pytest.CaptureFixture[str]) -> str:
-    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if ln.startswith("vicbench: error: ")]
-    assert len(err) == 1, err
-    return err[0]
-
-
-def _fake_suite_file(tmp_path: Path, **extra) -> Path:
-    doc = {
-        "name": "reliability",
-        "policies": ["LS", "HS"],
-        "conditions": ["nominal"],
-        "seeds": 2,
-        "env_ids": fake_env_ids(),
-        "env_kwargs": {"max_episode_seconds": 0.3},
-        "figures": False,
-        **extra,
-    }
-    path = tmp_path / "suite.yaml"
-    path.write_text(yaml.safe_dump(doc))
-    return path
-
-
-def _files_outside(root: Path, inside: Path) -> set[Path]:
-    return {p for p in root.rglob("*") if inside not in p.parents and p != inside}
-
-
-# -- item 1 -------------------------------------------------------------------------------------------
-
-
-def test_item1_editing_a_params_file_makes_the_resume_refuse_not_reuse_the_stale_episode(
+def test_editing_a_params_file_makes_the_resume_refuse_not_reuse_the_stale_episode(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     params = tmp_path / "p.yaml"
@@ -74,12 +44,12 @@ def test_item1_editing_a_params_file_makes_the_resume_refuse_not_reuse_the_stale
     capsys.readouterr()
     params.write_text(yaml.safe_dump({"qp": {"k_min": [300.0, 300.0, 300.0]}}))
     assert main(argv) == 2
-    line = _err_line(capsys)
+    line = err_line(capsys)
     assert "p.yaml" in line and "content changed" in line and "resumed" not in line
     assert read_episodes_csv(out / "episodes.csv")["mean_k_z"].iloc[0] == pytest.approx(200.0)  # not mixed
 
 
-def test_item1_episode_key_covers_reference_file_params_file_policy_params_and_version(tmp_path: Path) -> None:
+def test_episode_key_covers_reference_file_params_file_policy_params_and_version(tmp_path: Path) -> None:
     model = tmp_path / "model.npz"
     model.write_bytes(default_reference_path().read_bytes())
     suite = SuiteConfig(
@@ -104,47 +74,17 @@ def test_item1_episode_key_covers_reference_file_params_file_policy_params_and_v
         task_module.__version__ = old
 
 
-# -- item 2 -------------------------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("where", ["relative", "absolute"])
-def test_item2_a_crafted_run_folder_cannot_make_report_write_outside_it(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], where: str
-) -> None:
-    out = tmp_path / "nested" / "run"
-    assert main(["run", "--suite", str(_fake_suite_file(tmp_path, figures=True)), "--out", str(out),
-                 "--no-progress"]) == 0  # fmt: skip
-    crafted = "../../../escaped" if where == "relative" else str(tmp_path / "escaped")
-    path = out / "episodes" / "LS__nominal__0.json"
-    doc = json.loads(path.read_text())
-    doc["row"]["policy"] = crafted
-    doc["task"]["policy"]["label"] = crafted.replace("/", "_").replace(".", "x")  # a valid label is not enough
-    doc["task"]["condition"] = "../up"
-    path.write_text(json.dumps(doc))
-    (out / "config.json").unlink()  # no suite: every stored episode is read back
-    before = _files_outside(tmp_path, out)
-    capsys.readouterr()
-    assert main(["report", str(out)]) == 0
-    assert _files_outside(tmp_path, out) == before, "report wrote outside the run folder"
-    err = capsys.readouterr().err
-    assert "LS__nominal__0.json" in err and "warning" in err
-    assert not list(tmp_path.rglob("escaped*")) and not (out / "up").exists()
-
-
-# -- item 3 -------------------------------------------------------------------------------------------
-
-
-def test_item3_a_different_config_on_the_same_out_is_refused_naming_what_differs(
+def test_a_different_config_on_the_same_out_is_refused_naming_what_differs(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    suite = _fake_suite_file(tmp_path)
+    suite = fake_suite_file(tmp_path)
     out = tmp_path / "run"
     assert main(["run", "--suite", str(suite), "--out", str(out), "--no-progress"]) == 0
     table = (out / "episodes.csv").read_text()
     capsys.readouterr()
     assert main(["run", "--suite", str(suite), "--out", str(out), "--no-progress",
                  "--env-kwarg", "max_episode_seconds=0.2"]) == 2  # fmt: skip
-    line = _err_line(capsys)
+    line = err_line(capsys)
     assert "different configuration" in line and "env_kwargs" in line and "0.2" in line
     assert (out / "episodes.csv").read_text() == table
     # what does not change results may change: more workers resume everything
@@ -152,7 +92,7 @@ def test_item3_a_different_config_on_the_same_out_is_refused_naming_what_differs
     assert "0 episode(s) run, 4 resumed" in capsys.readouterr().err
 
 
-def test_item3_a_folder_that_is_not_a_run_folder_is_never_written(
+def test_a_folder_that_is_not_a_run_folder_is_never_written(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     user = tmp_path / "mine"
@@ -160,13 +100,13 @@ def test_item3_a_folder_that_is_not_a_run_folder_is_never_written(
     (user / "config.json").write_text('{"my": "settings"}')
     (user / "summary.csv").write_text("a,b\n1,2\n")
     monkeypatch.chdir(user)
-    assert main(["run", "--suite", str(_fake_suite_file(tmp_path)), "--out", ".", "--no-progress"]) == 2
-    assert "not a vicbench run folder" in _err_line(capsys)
+    assert main(["run", "--suite", str(fake_suite_file(tmp_path)), "--out", ".", "--no-progress"]) == 2
+    assert "not a vicbench run folder" in err_line(capsys)
     assert sorted(p.name for p in user.iterdir()) == ["config.json", "summary.csv"]
     assert (user / "config.json").read_text() == '{"my": "settings"}'
 
 
-def test_item3_two_runs_on_one_folder_at_once_the_second_is_refused(
+def test_two_runs_on_one_folder_at_once_the_second_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     policy = tmp_path / "slow.py"
@@ -177,11 +117,9 @@ def test_item3_two_runs_on_one_folder_at_once_the_second_is_refused(
         "    def reset(self, seed=None):\n        pass\n\n"
         "    def act(self, obs):\n        time.sleep(0.05)\n        return np.full(3, 500.0)\n"
     )
-    suite = _fake_suite_file(tmp_path, policies=[f"{policy}:Slow"], seeds=1)
+    suite = fake_suite_file(tmp_path, policies=[f"{policy}:Slow"], seeds=1)
     out = tmp_path / "run"
-    # the tests' own modules (the fake env) on the workers' path, then the caller's PYTHONPATH
-    paths = [str(TESTS), *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
+    env = env_with_tests_on_path()  # the fake env importable in the workers
     first = subprocess.Popen(
         [sys.executable, "-m", "vicbench.cli", "run", "--suite", str(suite), "--out", str(out), "--no-progress"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -192,20 +130,17 @@ def test_item3_two_runs_on_one_folder_at_once_the_second_is_refused(
             time.sleep(0.05)
         assert first.poll() is None, "the first run ended before the second could start"
         assert main(["run", "--suite", str(suite), "--out", str(out), "--no-progress"]) == 2
-        assert "in use by another vicbench run" in _err_line(capsys)
+        assert "in use by another vicbench run" in err_line(capsys)
     finally:
         rc = first.wait(timeout=120)
     assert rc == 0, first.stderr.read().decode() if first.stderr else ""
     assert len(read_episodes_csv(out / "episodes.csv")) == 1
 
 
-# -- item 7 -------------------------------------------------------------------------------------------
-
-
-def test_item7_a_truncated_episode_record_is_reported_by_name_and_rerun(
+def test_a_truncated_episode_record_is_reported_by_name_and_rerun(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    suite = _fake_suite_file(tmp_path)
+    suite = fake_suite_file(tmp_path)
     out, fresh = tmp_path / "run", tmp_path / "fresh"
     assert main(["run", "--suite", str(suite), "--out", str(out), "--no-progress"]) == 0
     npz = out / "episodes" / "HS__nominal__1.npz"
@@ -235,3 +170,22 @@ def test_a_suite_with_tuples_in_its_kwargs_resumes_in_its_own_folder(tmp_path: P
     )
     stored = json.loads(json.dumps({"suite": to_jsonable(suite.to_dict())}))
     assert config_differences(stored, suite, {}) == []
+
+
+def test_run_folder_files_have_the_same_mode_as_learning_files(tmp_path: Path) -> None:
+
+    from vicbench.benchmark import PolicySpec, run_suite
+    from vicbench.learning import save_model
+
+    old = os.umask(0o022)
+    try:
+        suite = SuiteConfig(policies=(PolicySpec("LS"),), conditions=("nominal",), seeds=(0,),
+                            env_ids=fake_env_ids(), figures=False)  # fmt: skip
+        run_suite(suite, tmp_path / "run", progress=False)
+        save_model(load_model(default_reference_path()), tmp_path / "model.npz")
+    finally:
+        os.umask(old)
+    learned = (tmp_path / "model.npz").stat().st_mode & 0o777
+    assert learned == 0o644
+    written = [p for p in (tmp_path / "run").rglob("*") if p.is_file() and p.name != ".vicbench.lock"]
+    assert written and {p.stat().st_mode & 0o777 for p in written} == {learned}

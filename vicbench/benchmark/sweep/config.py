@@ -53,6 +53,7 @@ import numpy as np
 import yaml
 
 from vicbench.benchmark.suite import SuiteConfig, load_suite
+from vicbench.config_loading import from_mapping
 from vicbench.errors import ConfigError
 
 __all__ = [
@@ -361,7 +362,7 @@ class SweepConfig:
         suite_values = load_suite(base).to_dict() if base else {}
         suite_values.update({k: v for k, v in values.items() if k in suite_fields})
         suite_values.setdefault("figures", False)
-        suite = SuiteConfig.from_dict(suite_values, source="suite")
+        suite = from_mapping(SuiteConfig, suite_values, source="suite")
         grid = _grid_axes(values.get("grid"))
         random_axes, draws, seed = _random_axes(values.get("random"))
         keys = [a.key for a in grid]

@@ -1,4 +1,5 @@
-"""Issue 10, items 5 and 6: crashing plug-ins under --workers 2, and no orphaned workers.
+"""Faults under ``vicbench run --workers 2``: a plug-in that kills its worker process or calls sys.exit, and a
+SIGKILL or SIGTERM of the parent (no orphaned worker, resumable).
 
 Every test runs ``vicbench run`` in a subprocess (the fault kills processes) on the fast fake
 environment; the plug-in policies are files written by the test.
@@ -14,11 +15,10 @@ import time
 from pathlib import Path
 
 import yaml
-from test_benchmark_fake_env import fake_env_ids
+from fakes.cleaning_env import fake_env_ids
+from helpers import env_with_tests_on_path
 
 from vicbench.benchmark import read_episodes_csv
-
-TESTS = Path(__file__).parent
 
 PLUGINS = '''
 import os
@@ -73,9 +73,7 @@ def _setup(tmp_path: Path, policies: list[str], seeds: int = 2) -> tuple[Path, d
     }
     suite = tmp_path / "suite.yaml"
     suite.write_text(yaml.safe_dump(doc))
-    # the tests' own modules (the fake env) on the workers' path, then the caller's PYTHONPATH
-    paths = [str(TESTS), *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
+    env = env_with_tests_on_path()  # the fake env importable in the workers
     return suite, env
 
 
@@ -109,7 +107,7 @@ def _alive(pids: set[int]) -> set[int]:
     return alive
 
 
-def test_item5_a_plugin_that_kills_its_worker_costs_only_its_own_episode(tmp_path: Path) -> None:
+def test_a_plugin_that_kills_its_worker_costs_only_its_own_episode(tmp_path: Path) -> None:
     suite, env = _setup(tmp_path, ["LS", "plugins.py:HardExit", "plugins.py:SoftExit"])
     out = tmp_path / "run"
     done = _run(["--suite", str(suite), "--out", str(out), "--workers", "2"], env, tmp_path)
@@ -129,7 +127,7 @@ def test_item5_a_plugin_that_kills_its_worker_costs_only_its_own_episode(tmp_pat
     assert again.returncode == 1 and "0 episode(s) run, 6 resumed" in again.stderr, again.stderr
 
 
-def test_item5_sys_exit_in_act_in_process_gives_a_row_not_a_silent_end(tmp_path: Path) -> None:
+def test_sys_exit_in_act_in_process_gives_a_row_not_a_silent_end(tmp_path: Path) -> None:
     suite, env = _setup(tmp_path, ["plugins.py:SoftExit", "LS"], seeds=1)
     out = tmp_path / "run"
     done = _run(["--suite", str(suite), "--out", str(out), "--workers", "1"], env, tmp_path)
@@ -163,7 +161,7 @@ def _wait_gone(pids: set[int], seconds: float) -> set[int]:
     return _alive(pids)
 
 
-def test_item6_sigkill_of_the_parent_leaves_no_orphaned_worker(tmp_path: Path) -> None:
+def test_sigkill_of_the_parent_leaves_no_orphaned_worker(tmp_path: Path) -> None:
     parent, workers, _out, _env, _suite = _start_sleepy(tmp_path)
     try:
         parent.send_signal(signal.SIGKILL)
@@ -175,7 +173,7 @@ def test_item6_sigkill_of_the_parent_leaves_no_orphaned_worker(tmp_path: Path) -
             os.kill(pid, signal.SIGKILL)
 
 
-def test_item6_sigterm_stops_the_run_like_ctrl_c_and_it_resumes(tmp_path: Path) -> None:
+def test_sigterm_stops_the_run_like_ctrl_c_and_it_resumes(tmp_path: Path) -> None:
     parent, workers, out, env, suite = _start_sleepy(tmp_path)
     try:
         parent.send_signal(signal.SIGTERM)

@@ -6,14 +6,14 @@ and writes ``sweep.json`` (the sweep, its variants and every episode's key)
 and ``config.json`` before any episode runs; then it runs the compiled suite
 through the runner (which claims the folder as for any suite) on the chosen
 backend and writes the grouped summary and figure
-(:mod:`~vicbench.benchmark.sweep_report`).
+(:mod:`~vicbench.benchmark.sweep.report`).
 
 Rerunning on the same folder resumes it: finished episodes are skipped, the
 others run. A folder holding a *different* sweep is refused with a
 :class:`~vicbench.errors.ConfigError` naming the sweep fields that changed,
 unless ``extend=True`` and the new sweep only adds episodes (more seeds, more
 grid values, more draws): every episode already in the folder must keep its
-key. :func:`extend_run_folder` does the same for a plain suite's folder.
+key (:func:`~vicbench.benchmark.run_folder.extend_run_folder` does the same for a plain suite's folder).
 """
 
 from __future__ import annotations
@@ -24,13 +24,19 @@ from pathlib import Path
 from typing import Any
 
 from vicbench.benchmark.backends import Backend
-from vicbench.benchmark.report import CONFIG_FILE, write_config
-from vicbench.benchmark.run_folder import check_run_folder, lock_run_folder, suite_inputs
-from vicbench.benchmark.runner import EpisodeCallback, SweepResult, run_suite
-from vicbench.benchmark.suite import SuiteConfig
-from vicbench.benchmark.sweep import SweepConfig
-from vicbench.benchmark.sweep_plan import SweepPlan, expand_sweep
-from vicbench.benchmark.sweep_report import SweepReport, write_sweep_report
+from vicbench.benchmark.report import CONFIG_FILE, read_config_document, write_config
+from vicbench.benchmark.run_folder import (
+    EXECUTION_FIELDS,
+    check_extension,
+    check_run_folder,
+    describe_changes,
+    lock_run_folder,
+    suite_inputs,
+)
+from vicbench.benchmark.runner import EpisodeCallback, SuiteResult, run_suite
+from vicbench.benchmark.sweep.config import SweepConfig
+from vicbench.benchmark.sweep.plan import SweepPlan, expand_sweep
+from vicbench.benchmark.sweep.report import SweepReport, write_sweep_report
 from vicbench.errors import ConfigError, DataFormatError
 from vicbench.io_atomic import atomic_write_text
 
@@ -38,15 +44,11 @@ __all__ = [
     "SWEEP_FILE",
     "SweepRun",
     "check_sweep_folder",
-    "describe_changes",
-    "extend_run_folder",
     "read_sweep_file",
     "run_sweep",
 ]
 
 SWEEP_FILE: str = "sweep.json"
-EXECUTION_FIELDS: tuple[str, ...] = ("workers", "start_method")
-"""Suite fields that say how to run, not what: they may change between a run and its resume."""
 
 
 @dataclass
@@ -54,31 +56,8 @@ class SweepRun:
     """Outcome of :func:`run_sweep`: the plan, the runner's result and the sweep report."""
 
     plan: SweepPlan
-    result: SweepResult
+    result: SuiteResult
     report: SweepReport | None
-
-
-def _short(value: Any) -> str:
-    text = json.dumps(value, sort_keys=True)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def describe_changes(old: Any, new: Any, path: str = "") -> list[str]:
-    """``"field: old -> new"`` for every leaf that differs between two JSON-like documents."""
-    if isinstance(old, dict) and isinstance(new, dict):
-        out: list[str] = []
-        for k in sorted(set(old) | set(new), key=str):
-            sub = f"{path}.{k}" if path else str(k)
-            if k not in old:
-                out.append(f"{sub}: (absent) -> {_short(new[k])}")
-            elif k not in new:
-                out.append(f"{sub}: {_short(old[k])} -> (absent)")
-            else:
-                out.extend(describe_changes(old[k], new[k], sub))
-        return out
-    if old != new:
-        return [f"{path or '(top)'}: {_short(old)} -> {_short(new)}"]
-    return []
 
 
 def read_sweep_file(run_dir: str | Path) -> dict[str, Any] | None:
@@ -134,69 +113,6 @@ def check_sweep_folder(run_dir: str | Path, plan: SweepPlan, *, extend: bool = F
         )
 
 
-def _stored_config(run_dir: Path) -> dict[str, Any] | None:
-    path = run_dir / CONFIG_FILE
-    if not path.is_file():
-        return None
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise DataFormatError(f"{path}: not a readable run config ({exc})") from exc
-    return doc if isinstance(doc, dict) else None
-
-
-def _check_extension(run_dir: Path, doc: dict[str, Any], suite: SuiteConfig, inputs: dict[str, str]) -> None:
-    """Every episode the folder's configuration has is in ``suite``, unchanged (same key, same fingerprint)."""
-    from vicbench.benchmark.episode_task import suite_tasks
-
-    try:
-        old_suite = SuiteConfig.from_dict(doc["suite"], source=str(run_dir / CONFIG_FILE))
-    except (KeyError, TypeError, ConfigError) as exc:
-        raise DataFormatError(f"{run_dir / CONFIG_FILE}: not a readable run config ({exc})") from exc
-    old_inputs = doc.get("inputs") if isinstance(doc.get("inputs"), dict) else {}
-    changed = [k for k, v in old_inputs.items() if inputs.get(k) != v]
-    if changed:
-        what = ", ".join("the vicbench version" if k == "vicbench" else f"file {k!r}" for k in changed)
-        raise ConfigError(
-            f"--extend: {run_dir} cannot be extended: {what} changed since its episodes ran; choose another --out"
-        )
-    new_tasks = {t.key: t.fingerprint() for t in suite_tasks(suite)}
-    lost = [t.key for t in suite_tasks(old_suite) if new_tasks.get(t.key) != t.fingerprint()]
-    if lost:
-        changes = describe_changes(
-            {k: v for k, v in old_suite.to_dict().items() if k not in EXECUTION_FIELDS},
-            {k: v for k, v in suite.to_dict().items() if k not in EXECUTION_FIELDS},
-        )
-        raise ConfigError(
-            f"--extend only adds episodes, but {len(lost)} episode(s) of {run_dir} would change or be dropped "
-            f"(e.g. {lost[0]}; changed: {'; '.join(changes[:6]) or 'the episodes'}); choose another --out"
-        )
-
-
-def extend_run_folder(run_dir: str | Path, suite: SuiteConfig) -> bool:
-    """Let ``suite`` run into a folder of a smaller suite: check, then record ``suite`` as the folder's config.
-
-    A no-op (``False``) when the folder has no config yet. Otherwise every episode of the folder's suite
-    must be in ``suite`` with the same key and fingerprint, and no file the folder's suite named (nor the
-    vicbench version) may have changed; then ``config.json`` is rewritten for ``suite`` (``True``), and
-    :func:`~vicbench.benchmark.runner.run_suite` resumes the folder and runs only the new episodes.
-
-    Raises:
-        ConfigError: the new suite would change or drop episodes already in the folder (named).
-    """
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        return False
-    with lock_run_folder(run_dir):
-        doc = _stored_config(run_dir)
-        if doc is None:
-            return False
-        inputs = suite_inputs(suite)
-        _check_extension(run_dir, doc, suite, inputs)
-        write_config(run_dir, suite, inputs)
-    return True
-
-
 def run_sweep(
     sweep: SweepConfig,
     run_dir: str | Path,
@@ -226,12 +142,12 @@ def run_sweep(
         raise ConfigError(f"--out: {str(run_dir)!r} is an existing file, not a run folder; choose another --out")
     with lock_run_folder(run_dir):
         check_sweep_folder(run_dir, plan, extend=extend)
-        doc = _stored_config(run_dir)
+        doc = read_config_document(run_dir)
         inputs = suite_inputs(plan.suite)
         if read_sweep_file(run_dir) is None:
             check_run_folder(run_dir, plan.suite, inputs)  # never write into a stranger's folder
         if doc is not None and extend:
-            _check_extension(run_dir, doc, plan.suite, inputs)
+            check_extension(run_dir, doc, plan.suite, inputs)
         if doc is None or extend:  # a new folder, one killed before its config, or a grown sweep
             atomic_write_text(run_dir / SWEEP_FILE, json.dumps(plan.to_dict(), indent=1) + "\n")
             write_config(run_dir, plan.suite, inputs)
