@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import textwrap
 from collections.abc import Iterator
@@ -268,3 +269,18 @@ def test_sb3_loads_only_the_named_file_and_warns_that_models_are_pickles(tmp_pat
         make_policy("SB3", env, path=str(tmp_path / "agent.zip"))
     doc = (Path(__file__).parents[1] / "docs/policies.md").read_text(encoding="utf-8")
     assert "zip of pickles" in doc and "runs code stored in it" in doc
+
+
+def test_builtins_are_entry_point_strings_resolved_on_use_like_gymnasium_entry_points() -> None:
+    from vicbench.policies.optimal import OptimalStiffness
+    from vicbench.policies.registry import resolve_policy
+
+    assert all(isinstance(p, str) and ":" in p for p in BUILTIN_POLICIES.values())
+    assert resolve_policy("OS") is OptimalStiffness
+    # the registry imports none of the RL policies: the policies layer sits below vicbench.rl
+    code = "import sys, vicbench.policies; print(sorted(m for m in sys.modules if m.startswith('vicbench.rl')))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.strip() == "[]"
+    from vicbench.rl.policy import TrainedPolicy, load_sb3_policy
+
+    assert resolve_policy("RL") is TrainedPolicy and resolve_policy("SB3") is load_sb3_policy

@@ -2,7 +2,10 @@
 
 A policy name resolves, in this order, to a factory ``factory(env, **params)``:
 
-1. a built-in: ``"LS"``, ``"HS"``, ``"OS"``, ``"constant"``, ``"SB3"``, ``"RL"`` (:data:`BUILTIN_POLICIES`);
+1. a built-in: ``"LS"``, ``"HS"``, ``"OS"``, ``"constant"``, ``"SB3"``, ``"RL"`` (:data:`BUILTIN_POLICIES`,
+   each an entry-point string ``"module:Attr"`` resolved on use by the import-path loader below, the way
+   Gymnasium's registry resolves ``entry_point``: this module imports none of them, so the RL policies in
+   :mod:`vicbench.rl` sit above it, not below);
 2. an import path ``"pkg.mod:Attr"`` (``Attr`` may be dotted) or a file path
    ``"path/to/file.py:Attr"``;
 3. an entry point named so in the group :data:`ENTRY_POINT_GROUP`
@@ -28,8 +31,6 @@ from pathlib import Path
 from typing import Any, cast
 
 from vicbench.errors import ConfigError, PolicyError
-from vicbench.policies.constant import ConstantStiffness, HighStiffness, LowStiffness
-from vicbench.policies.optimal import OptimalStiffness
 from vicbench.policies.protocol import StiffnessPolicy
 
 __all__ = [
@@ -55,51 +56,15 @@ SB3_PICKLE_WARNING: str = (
 """Said in every error of the ``SB3`` policy (and in the README)."""
 
 
-def _sb3_policy(env: Any, **params: Any) -> StiffnessPolicy:
-    """``SB3``: a trained stable-baselines3 model (:class:`vicbench.rl.SB3Policy`, imported on use).
-
-    Loading runs pickled code by design (see :data:`SB3_PICKLE_WARNING`): only the file the user names
-    in ``path`` is loaded, exactly (no ``.zip`` appended, no search).
-    """
-    path = params.get("path")
-    if not isinstance(path, (str, Path)) or not str(path):
-        raise ConfigError(f"policy 'SB3': params.path must name the model file to load ({SB3_PICKLE_WARNING})")
-    p = Path(path).expanduser()
-    if not p.is_file():
-        raise ConfigError(
-            f"policy 'SB3': no stable-baselines3 model at {str(p)!r}: not an existing file (it is loaded exactly "
-            f"as named; {SB3_PICKLE_WARNING})"
-        )
-    from vicbench.rl.policy import SB3Policy
-
-    try:
-        return SB3Policy(env, **{**params, "path": str(p.resolve())})
-    except ConfigError as exc:
-        raise ConfigError(f"policy 'SB3': {exc} ({SB3_PICKLE_WARNING})") from exc
-    except TypeError:
-        raise
-    except Exception as exc:
-        raise PolicyError(
-            f"policy 'SB3': loading {str(p)!r} failed ({type(exc).__name__}: {exc}); {SB3_PICKLE_WARNING}"
-        ) from exc
-
-
-def _rl_policy(env: Any, **params: Any) -> StiffnessPolicy:
-    """``RL``: the shipped trained policy, or any ``vicbench train`` model (:class:`vicbench.rl.TrainedPolicy`)."""
-    from vicbench.rl.policy import TrainedPolicy
-
-    return TrainedPolicy(env, **params)
-
-
-BUILTIN_POLICIES: dict[str, PolicyFactory] = {
-    "LS": LowStiffness,
-    "HS": HighStiffness,
-    "OS": OptimalStiffness,
-    "constant": ConstantStiffness,
-    "SB3": _sb3_policy,
-    "RL": _rl_policy,
+BUILTIN_POLICIES: dict[str, str] = {
+    "LS": "vicbench.policies.constant:LowStiffness",
+    "HS": "vicbench.policies.constant:HighStiffness",
+    "OS": "vicbench.policies.optimal:OptimalStiffness",
+    "constant": "vicbench.policies.constant:ConstantStiffness",
+    "SB3": "vicbench.rl.policy:load_sb3_policy",
+    "RL": "vicbench.rl.policy:TrainedPolicy",
 }
-"""Built-in policies by name."""
+"""Built-in policies by name: entry-point strings ``"module:Attr"`` (imported when the name is first resolved)."""
 
 ENTRY_POINT_GROUP: str = "vicbench.policies"
 """Entry-point group scanned for plug-in policies."""
@@ -149,8 +114,9 @@ def _load_module(name: str, module: str) -> Any:
         raise ConfigError(f"policy {name!r}: cannot import module {module!r} ({type(exc).__name__}: {exc})") from exc
 
 
-def _from_import_path(name: str) -> PolicyFactory:
-    module, _, attr = name.rpartition(":")
+def _from_import_path(name: str, path: str | None = None) -> PolicyFactory:
+    """The callable at import path ``path`` (default ``name``); errors name the policy ``name``."""
+    module, _, attr = (name if path is None else path).rpartition(":")
     obj: Any = _load_module(name, module)
     for part in attr.split("."):
         try:
@@ -203,7 +169,7 @@ def resolve_policy(name: str) -> PolicyFactory:
 
         return shielded_factory
     if name in BUILTIN_POLICIES:
-        return BUILTIN_POLICIES[name]
+        return _from_import_path(name, BUILTIN_POLICIES[name])
     if _is_import_path(name):
         return _from_import_path(name)
     ep = entry_point_policies().get(name)

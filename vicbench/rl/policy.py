@@ -1,4 +1,6 @@
-"""A trained stable-baselines3 model as a vicbench stiffness policy (built-in name ``"SB3"``)."""
+"""Trained stable-baselines3 models as vicbench stiffness policies: built-in names ``"SB3"``
+(:func:`load_sb3_policy`) and ``"RL"`` (:class:`TrainedPolicy`), entry points of
+:data:`vicbench.policies.registry.BUILTIN_POLICIES`."""
 
 from __future__ import annotations
 
@@ -9,9 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from vicbench.errors import ConfigError
+from vicbench.errors import ConfigError, PolicyError
 from vicbench.policies.env_access import action_bounds
 from vicbench.policies.protocol import Observation, StiffnessPolicyBase
+from vicbench.policies.registry import SB3_PICKLE_WARNING
 from vicbench.rl.wrappers import rl_observation_vector
 
 ALGORITHMS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
@@ -50,6 +53,33 @@ class SB3Policy(StiffnessPolicyBase):
         action, _ = self.model.predict(rl_observation_vector(obs), deterministic=self.deterministic)
         a = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
         return self._low + 0.5 * (a + 1.0) * (self._high - self._low)
+
+
+def load_sb3_policy(env: Any, **params: Any) -> SB3Policy:
+    """``SB3``: a trained stable-baselines3 model as an :class:`SB3Policy`, with the model file checked first.
+
+    Loading runs pickled code by design (see :data:`~vicbench.policies.registry.SB3_PICKLE_WARNING`): only the
+    file the user names in ``path`` is loaded, exactly (no ``.zip`` appended, no search).
+    """
+    path = params.get("path")
+    if not isinstance(path, (str, Path)) or not str(path):
+        raise ConfigError(f"policy 'SB3': params.path must name the model file to load ({SB3_PICKLE_WARNING})")
+    p = Path(path).expanduser()
+    if not p.is_file():
+        raise ConfigError(
+            f"policy 'SB3': no stable-baselines3 model at {str(p)!r}: not an existing file (it is loaded exactly "
+            f"as named; {SB3_PICKLE_WARNING})"
+        )
+    try:
+        return SB3Policy(env, **{**params, "path": str(p.resolve())})
+    except ConfigError as exc:
+        raise ConfigError(f"policy 'SB3': {exc} ({SB3_PICKLE_WARNING})") from exc
+    except TypeError:
+        raise
+    except Exception as exc:
+        raise PolicyError(
+            f"policy 'SB3': loading {str(p)!r} failed ({type(exc).__name__}: {exc}); {SB3_PICKLE_WARNING}"
+        ) from exc
 
 
 SHIPPED_MODEL: str = "rl_policy.zip"
