@@ -1,7 +1,7 @@
 """Tables and figures of a run directory, (re)built from the saved episode files alone.
 
 :func:`write_report` is what ``vicbench report RUN_DIR`` runs and what the
-runner calls at the end of a sweep: nothing is re-simulated. Every output is
+runner calls at the end of a run: nothing is re-simulated. Every output is
 written atomically.
 """
 
@@ -14,6 +14,7 @@ import platform
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -22,8 +23,9 @@ from vicbench.benchmark.figures import episode_figure, summary_figure
 from vicbench.benchmark.store import StoredEpisode, check_episode_key, episode_state, stored_episodes
 from vicbench.benchmark.suite import SuiteConfig
 from vicbench.benchmark.tables import episodes_frame, summary_frame, summary_markdown, windows_frame
+from vicbench.config_loading import from_mapping
 from vicbench.errors import ConfigError, DataFormatError
-from vicbench.io_atomic import atomic_write_bytes, atomic_write_text
+from vicbench.io_atomic import atomic_write_bytes, atomic_write_text, to_jsonable
 
 __all__ = [
     "CONFIG_FILE",
@@ -32,6 +34,7 @@ __all__ = [
     "Report",
     "package_versions",
     "read_config",
+    "read_config_document",
     "write_config",
     "write_report",
 ]
@@ -95,7 +98,8 @@ CONFIG_FORMAT: str = "vicbench.run_config"
 
 
 def write_config(run_dir: str | Path, suite: SuiteConfig, inputs: dict[str, str] | None = None) -> Path:
-    """Write ``config.json``: the full suite, the digests of the files it names, package versions, the time (UTC)."""
+    """Write ``config.json``: the full suite, each condition's merged ``gym.make`` keyword arguments, the digests
+    of the files it names, package versions, the time (UTC)."""
     path = Path(run_dir) / CONFIG_FILE
     doc = {
         "format": CONFIG_FORMAT,
@@ -103,6 +107,8 @@ def write_config(run_dir: str | Path, suite: SuiteConfig, inputs: dict[str, str]
         "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "suite": suite.to_dict(),
         "resolved_env_ids": suite.resolved_env_ids,
+        # what each condition's gym.make receives: condition_kwargs merged over env_kwargs, params key by key
+        "resolved_env_kwargs": {c: to_jsonable(suite.kwargs_for(c)) for c in suite.conditions},
         "inputs": dict(inputs or {}),
         "versions": package_versions(),
     }
@@ -110,15 +116,33 @@ def write_config(run_dir: str | Path, suite: SuiteConfig, inputs: dict[str, str]
     return path
 
 
-def read_config(run_dir: str | Path) -> SuiteConfig | None:
-    """The suite of ``config.json`` (``None`` if the file does not exist)."""
+def read_config_document(run_dir: str | Path) -> dict[str, Any] | None:
+    """The JSON document of ``config.json`` (``None`` if the file does not exist).
+
+    Raises:
+        DataFormatError: the file cannot be read or is not a JSON object.
+    """
     path = Path(run_dir) / CONFIG_FILE
     if not path.is_file():
         return None
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-        return SuiteConfig.from_dict(doc["suite"], source=str(path))
-    except (OSError, ValueError, KeyError, TypeError, ConfigError) as exc:
+    except (OSError, ValueError) as exc:
+        raise DataFormatError(f"{path}: not a readable run config ({exc})") from exc
+    if not isinstance(doc, dict):
+        raise DataFormatError(f"{path}: not a readable run config (a JSON {type(doc).__name__}, not an object)")
+    return doc
+
+
+def read_config(run_dir: str | Path) -> SuiteConfig | None:
+    """The suite of ``config.json`` (``None`` if the file does not exist)."""
+    doc = read_config_document(run_dir)
+    if doc is None:
+        return None
+    path = Path(run_dir) / CONFIG_FILE
+    try:
+        return from_mapping(SuiteConfig, doc["suite"], source=str(path))
+    except (KeyError, TypeError, ConfigError) as exc:
         raise DataFormatError(f"{path}: not a readable run config ({exc})") from exc
 
 
