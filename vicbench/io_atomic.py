@@ -32,6 +32,8 @@ from vicbench.errors import ConfigError, DataFormatError
 
 __all__ = [
     "FILE_MODE",
+    "MAX_NPZ_BYTES",
+    "MAX_NPZ_MEMBERS",
     "Writer",
     "atomic_write_bytes",
     "atomic_write_files",
@@ -158,16 +160,29 @@ def _read_member(archive: zipfile.ZipFile, info: zipfile.ZipInfo, where: str) ->
     return array.reshape(shape, order="F" if fortran else "C").copy()
 
 
-def read_npz(path: Path) -> dict[str, np.ndarray]:
+MAX_NPZ_BYTES: int = 256 * 1024 * 1024
+"""Default cap of :func:`read_npz` on the declared uncompressed size of all members (256 MiB)."""
+
+MAX_NPZ_MEMBERS: int = 64
+"""Most ``.npy`` members :func:`read_npz` accepts in one archive."""
+
+
+def read_npz(
+    path: Path, *, max_bytes: int = MAX_NPZ_BYTES, max_members: int = MAX_NPZ_MEMBERS
+) -> dict[str, np.ndarray]:
     """Load every array of the ``.npz`` file ``path`` without unpickling.
 
-    Each member's header is checked against the member's size before any
+    Before anything is decompressed, the members the archive declares are checked
+    against the caps: at most ``max_members`` ``.npy`` members whose declared
+    uncompressed sizes sum to at most ``max_bytes`` (a zip bomb, 1 MB inflating to
+    GB, is refused unread; reading never goes past a member's declared size).
+    Each member's header is then checked against the member's size before any
     memory is allocated, so a damaged or lying header (claiming 10^12
     elements) is an error, not a ``MemoryError``.
 
     Raises :class:`DataFormatError` naming the file (and member) when it is
-    missing, is not a zip archive of ``.npy`` members, has a damaged header,
-    or holds object (pickled) arrays.
+    missing, is not a zip archive of ``.npy`` members, exceeds a cap, has a
+    damaged header, or holds object (pickled) arrays.
     """
     path = Path(path)
     if not path.is_file():
@@ -177,9 +192,16 @@ def read_npz(path: Path) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     try:
         with zipfile.ZipFile(path) as archive:
-            for info in archive.infolist():
-                if not info.filename.endswith(".npy"):
-                    continue
+            members = [info for info in archive.infolist() if info.filename.endswith(".npy")]
+            if len(members) > max_members:
+                raise DataFormatError(f"{path}: {len(members)} arrays, more than the {max_members} allowed")
+            declared = sum(info.file_size for info in members)
+            if declared > max_bytes:
+                raise DataFormatError(
+                    f"{path}: its arrays declare {declared} bytes uncompressed, more than the {max_bytes} allowed "
+                    "for this kind of file; refused unread"
+                )
+            for info in members:
                 name = info.filename[: -len(".npy")]
                 out[name] = _read_member(archive, info, f"{path}: field {name!r}")
     except (OSError, EOFError, zipfile.BadZipFile, zipfile.LargeZipFile, NotImplementedError) as exc:

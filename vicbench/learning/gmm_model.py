@@ -16,6 +16,9 @@ from vicbench.learning.columns import COLUMNS, INPUT_INDEX
 PRIORS_SUM_ATOL: Final[float] = 1e-8
 #: Allowed asymmetry of a covariance, relative to its largest diagonal entry.
 SYMMETRY_RTOL: Final[float] = 1e-10
+#: Longest time span a model may cover, s (the paper's task takes about 62 s): a reference of this
+#: span on the 1 kHz grid costs about 0.2 GB to build, so a file cannot ask for an hour-long episode.
+MAX_TIME_RANGE_S: Final[float] = 300.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,6 +55,8 @@ class GMMModel:
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "columns", tuple(self.columns))
         object.__setattr__(self, "metadata", json_copy("metadata", self.metadata))
+        if "time_range_s" in self.metadata:
+            check_time_range(self.metadata["time_range_s"])
 
     @property
     def n_components(self) -> int:
@@ -67,9 +72,28 @@ class GMMModel:
         """
         span = self.metadata.get("time_range_s")
         if span is not None:
-            return float(span[0]), float(span[1])
+            return check_time_range(span)
         mu_t = self.means[:, INPUT_INDEX]
         return float(mu_t.min()), float(mu_t.max())
+
+
+def check_time_range(span: Any) -> tuple[float, float]:
+    """``metadata["time_range_s"]`` checked: two finite numbers ``[start, end]``, ``start <= end``, the span at
+    most :data:`MAX_TIME_RANGE_S`; :class:`ConfigError` naming the field otherwise."""
+    if (
+        not isinstance(span, (list, tuple))
+        or len(span) != 2
+        or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in span)
+    ):
+        raise ConfigError(f"metadata.time_range_s: expected [start, end] in seconds (two numbers), got {span!r}")
+    start, end = float(span[0]), float(span[1])
+    if not (np.isfinite(start) and np.isfinite(end)) or end < start:
+        raise ConfigError(f"metadata.time_range_s: expected finite start <= end, got {span!r}")
+    if end - start > MAX_TIME_RANGE_S:
+        raise ConfigError(
+            f"metadata.time_range_s: spans {end - start:g} s, more than the {MAX_TIME_RANGE_S:g} s a model may cover"
+        )
+    return start, end
 
 
 def validate_gmm_arrays(

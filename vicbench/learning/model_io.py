@@ -33,6 +33,8 @@ MODEL_FORMAT_NAME: Final[str] = "vicbench.gmm"
 MODEL_FORMAT_VERSION: Final[int] = 1
 MODEL_FIELDS: Final[tuple[str, ...]] = ("priors", "means", "covariances", "columns", "metadata")
 _FORMAT_KEYS: Final[tuple[str, ...]] = ("format", "format_version", "column_units")
+MODEL_MAX_BYTES: Final[int] = 16 * 1024 * 1024
+"""Largest declared uncompressed size of a model file's arrays (16 MiB: 20 000 components of 10 columns)."""
 
 
 def save_model(model: GMMModel, path: str | Path) -> Path:
@@ -62,12 +64,13 @@ def load_model(path: str | Path) -> GMMModel:
 
     Rejects with :class:`DataFormatError` naming the file and field: a missing
     or unexpected member, non-float arrays, columns other than ``COLUMNS``,
-    unreadable metadata or an unknown format name/version, and every check of
+    unreadable metadata or an unknown format name/version, arrays declaring more than
+    :data:`MODEL_MAX_BYTES` (checked before anything is read), and every check of
     :func:`~vicbench.learning.gmm_model.validate_gmm_arrays` (shapes, finite,
     priors summing to 1, symmetric positive definite covariances).
     """
     path = Path(path)
-    arrays = read_npz(path)
+    arrays = read_npz(path, max_bytes=MODEL_MAX_BYTES, max_members=len(MODEL_FIELDS))
     for name in MODEL_FIELDS:
         if name not in arrays:
             raise DataFormatError(f"{path}: missing field {name!r} (expected fields {list(MODEL_FIELDS)})")

@@ -15,6 +15,9 @@ from vicbench.learning.gmm_model import GMMModel
 from vicbench.learning.gmr import GMR
 from vicbench.validation import check_range
 
+MAX_REFERENCE_SAMPLES: int = 1_000_000
+"""Most grid samples :meth:`ReferenceTrajectory.from_model` builds (1000 s at 1 kHz, ~0.7 GB with the covariance)."""
+
 
 class ReferenceSample(NamedTuple):
     """The reference at one control tick (read-only views, no copy).
@@ -96,6 +99,10 @@ class ReferenceTrajectory:
         rate = check_range("rate_hz", rate_hz, 0.0, low_inclusive=False)
         if end < start:
             raise ConfigError(f"t_end: {end} must be >= t_start = {start}")
+        if (end - start) * rate > MAX_REFERENCE_SAMPLES:  # before allocating anything
+            raise ConfigError(
+                f"t_end: the grid [{start:g}, {end:g}] s at {rate:g} Hz has more than {MAX_REFERENCE_SAMPLES} samples"
+            )
         n = math.floor((end - start) * rate + 1e-9) + 1
         times = start + np.arange(n) / rate
         result = GMR(model)(times, with_covariance=with_covariance)

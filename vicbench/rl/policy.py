@@ -128,7 +128,8 @@ class TrainedPolicy(StiffnessPolicyBase):
         if meta.get("obs_scales") != OBS_SCALES:
             raise ConfigError(f"RL: {str(p)!r} was trained with other observation scales than this vicbench's")
         if meta.get("algo") not in ALGORITHMS:
-            raise ConfigError(f"RL: {str(p)!r}: model.json 'algo' must be one of {ALGORITHMS}, got {meta.get('algo')!r}")
+            algo = meta.get("algo")
+            raise ConfigError(f"RL: {str(p)!r}: model.json 'algo' must be one of {ALGORITHMS}, got {algo!r}")
         try:
             train_config = TrainConfig.from_dict(meta["train_config"])
         except (ConfigError, TypeError, ValueError, AttributeError) as exc:
