@@ -313,6 +313,19 @@ DisturbanceSpec = TableLift | TableShake | HumanStop
 DISTURBANCE_TYPES: dict[str, type] = {cls.type: cls for cls in (TableLift, TableShake, HumanStop)}
 
 
+MAX_DISTURBANCES: int = 256
+"""Most disturbances one program may hold (the paper's has six; each costs work on every tick)."""
+
+MAX_DISTURBANCE_FILE_BYTES: int = 1024 * 1024
+"""Largest disturbance YAML file read (1 MiB: thousands of entries' worth, refused before parsing)."""
+
+
+def check_program_size(count: int, where: str) -> None:
+    """Refuse a program of more than :data:`MAX_DISTURBANCES` disturbances (:class:`ConfigError` naming ``where``)."""
+    if count > MAX_DISTURBANCES:
+        raise ConfigError(f"{where}: {count} disturbances, more than the {MAX_DISTURBANCES} a program may hold")
+
+
 def disturbance_from_mapping(mapping: dict[str, Any]) -> DisturbanceSpec:
     """Build a spec from ``{"type": "table_lift", ...}`` (as in YAML); unknown keys are rejected."""
     from vicbench.config_loading import from_mapping
@@ -330,9 +343,10 @@ def load_disturbances(path: str | Path) -> tuple[DisturbanceSpec, ...]:
     """Read a disturbance program from YAML: ``disturbances: [{type: ..., ...}, ...]``."""
     from vicbench.config_loading import load_yaml
 
-    data = load_yaml(path)
+    data = load_yaml(path, max_bytes=MAX_DISTURBANCE_FILE_BYTES)
     if not isinstance(data, dict) or not isinstance(data.get("disturbances"), list):
         raise ConfigError(f"{path}: expected a mapping with a 'disturbances' list")
+    check_program_size(len(data["disturbances"]), str(path))
     return tuple(disturbance_from_mapping(item) for item in data["disturbances"])
 
 

@@ -40,6 +40,7 @@ from vicbench.envs.disturbances import (
     Scheduled,
     TableLift,
     TableShake,
+    check_program_size,
     disturbance_from_mapping,
     load_disturbances,
     paper_disturbances,
@@ -81,6 +82,7 @@ def _disturbance_program(
                 "disturbances: expected a list of disturbance specs or mappings, a YAML path or None, "
                 f"got {type(disturbances).__name__} {disturbances!r}"
             )
+        check_program_size(len(disturbances), "disturbances")
         out = []
         for i, d in enumerate(disturbances):
             if isinstance(d, Mapping):

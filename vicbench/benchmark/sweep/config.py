@@ -238,14 +238,18 @@ def _load_program(where: str, value: Any) -> tuple[dict[str, Any], ...] | None:
         return None
     if isinstance(value, str):
         from vicbench.config_loading import load_yaml
+        from vicbench.envs.disturbances import MAX_DISTURBANCE_FILE_BYTES
 
-        data = load_yaml(value)
+        data = load_yaml(value, max_bytes=MAX_DISTURBANCE_FILE_BYTES)
         if not isinstance(data, Mapping) or not isinstance(data.get("disturbances"), list):
             raise ConfigError(f"{where}: {value!r} has no 'disturbances' list")
         value = data["disturbances"]
+    from vicbench.envs.disturbances import check_program_size, disturbance_from_mapping
+
+    if isinstance(value, list):
+        check_program_size(len(value), where)
     if not isinstance(value, list) or not all(isinstance(d, Mapping) for d in value):
         raise ConfigError(f"{where}: expected a list of disturbance mappings or a YAML path, got {value!r}")
-    from vicbench.envs.disturbances import disturbance_from_mapping
 
     out = []
     for i, d in enumerate(value):
