@@ -139,6 +139,9 @@ def _array_spec(name: str, shape: tuple[int, ...], low: np.ndarray, high: np.nda
     return specs.Array(shape, np.float64, name=name)
 
 
+_MAX_SEED = 2**32 - 1  # what numpy's RandomState, dm_control's random state, accepts
+
+
 def load_dm_control(condition: str, seed: int | None = None, **env_kwargs: Any) -> control.Environment:
     """The task as a ``dm_control.rl.control.Environment``.
 
@@ -148,8 +151,14 @@ def load_dm_control(condition: str, seed: int | None = None, **env_kwargs: Any) 
         **env_kwargs: the keyword arguments of the Gymnasium environment (``reference``, ``disturbances``,
             ``params``, ``decision_every``, ``max_episode_seconds``, ...).
     """
-    if condition not in env_ids():
+    if not isinstance(condition, str) or condition not in env_ids():
         raise ConfigError(f"condition: expected one of {list(env_ids())}, got {condition!r}")
+    if not (
+        seed is None
+        or isinstance(seed, np.random.RandomState)
+        or (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and 0 <= seed <= _MAX_SEED)
+    ):
+        raise ConfigError(f"seed: expected None or an integer in [0, 2**32 - 1], got {seed!r}")
     if "render_mode" in env_kwargs:
         raise ConfigError("render_mode: dm_control renders through physics.render(); do not pass render_mode")
     env = TableCleaningEnv(condition=condition, **env_kwargs)

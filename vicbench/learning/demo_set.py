@@ -13,7 +13,9 @@ ignored. Demonstrations are returned in numeric order.
 
 from __future__ import annotations
 
+import os
 import re
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Final
@@ -75,6 +77,7 @@ def check_demo_target(directory: str | Path, *, overwrite: bool = False) -> list
             ancestor = ancestor.parent
         if not ancestor.is_dir():
             raise ConfigError(f"directory: {str(directory)!r} cannot be created: {str(ancestor)!r} is a file")
+        _check_writable(ancestor, directory)
         return []
     existing = sorted(p for p in directory.iterdir() if _DEMO_RE.match(p.name))
     if existing and not overwrite:
@@ -82,7 +85,18 @@ def check_demo_target(directory: str | Path, *, overwrite: bool = False) -> list
             f"directory: {directory} already holds {len(existing)} demonstration file(s); "
             "pass overwrite=True (--overwrite) to replace them"
         )
+    _check_writable(directory, directory)
     return existing
+
+
+def _check_writable(folder: Path, directory: Path) -> None:
+    """Create and remove a probe file in ``folder``: a read-only folder or file system is refused up front."""
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".vicbench-probe-")
+    except OSError as exc:
+        raise ConfigError(f"directory: cannot write {str(directory)!r} ({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(name)
 
 
 def save_demo_set(directory: str | Path, demos: Sequence[Demonstration], *, overwrite: bool = False) -> list[Path]:
@@ -97,8 +111,11 @@ def save_demo_set(directory: str | Path, demos: Sequence[Demonstration], *, over
     if len(demos) == 0:
         raise ConfigError("demos: expected at least one demonstration, got 0")
     existing = check_demo_target(directory, overwrite=overwrite)
-    directory.mkdir(parents=True, exist_ok=True)
-    written = [save_demo(demo, directory / DEMO_FILE_PATTERN.format(index=i)) for i, demo in enumerate(demos)]
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        written = [save_demo(demo, directory / DEMO_FILE_PATTERN.format(index=i)) for i, demo in enumerate(demos)]
+    except OSError as exc:  # a full disk, a file system turned read-only: each written pair is complete
+        raise ConfigError(f"directory: cannot write the demonstrations into {str(directory)!r} ({exc})") from exc
     keep = set(written)
     for stale in existing:
         if stale not in keep:

@@ -122,6 +122,7 @@ class TrainedPolicy(StiffnessPolicyBase):
         p = shipped_model_path() if path is None else Path(path)
         if not p.is_file():
             raise ConfigError(f"RL: no model at {str(p)!r} (train one with `vicbench train`)")
+        from vicbench.config_loading import from_mapping
         from vicbench.rl.config import TrainConfig
 
         meta = load_model_config(p)
@@ -131,7 +132,7 @@ class TrainedPolicy(StiffnessPolicyBase):
             algo = meta.get("algo")
             raise ConfigError(f"RL: {str(p)!r}: model.json 'algo' must be one of {ALGORITHMS}, got {algo!r}")
         try:
-            train_config = TrainConfig.from_dict(meta["train_config"])
+            train_config = from_mapping(TrainConfig, meta["train_config"], "train_config")
         except (ConfigError, TypeError, ValueError, AttributeError) as exc:
             raise ConfigError(f"RL: {str(p)!r}: model.json 'train_config' is not valid ({exc})") from exc
         trained = train_config.decision_every
