@@ -270,7 +270,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     figures = False if args.no_figures else None
     sweep_markdown = ""
     if args.run_dir.is_dir():
-        with lock_run_folder(args.run_dir):  # not while a run owns the folder
+        with lock_run_folder(args.run_dir, "RUN_DIR"):  # not while a run owns the folder
             report = write_report(args.run_dir, figures=figures)
             sweep_markdown = _report_sweep(args.run_dir)
     else:

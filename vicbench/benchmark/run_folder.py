@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -35,12 +34,8 @@ from vicbench.benchmark.episode_task import suite_tasks
 from vicbench.benchmark.report import read_config, read_config_document, write_config
 from vicbench.benchmark.suite import SuiteConfig
 from vicbench.errors import ConfigError, DataFormatError
+from vicbench.folder_lock import LOCK_FILE, lock_folder
 from vicbench.io_atomic import to_jsonable
-
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - not POSIX
-    fcntl = None  # type: ignore[assignment]
 
 __all__ = [
     "EXECUTION_FIELDS",
@@ -55,7 +50,6 @@ __all__ = [
     "suite_inputs",
 ]
 
-LOCK_FILE: str = ".vicbench.lock"
 RESULT_NEUTRAL_KEYS: tuple[str, ...] = ("workers", "start_method", "figures", "description")
 """Suite fields that may differ between runs sharing a folder (they do not change any result)."""
 EXECUTION_FIELDS: tuple[str, ...] = ("workers", "start_method")
@@ -174,32 +168,15 @@ def check_run_folder(run_dir: Path, suite: SuiteConfig, inputs: dict[str, str]) 
 
 
 @contextlib.contextmanager
-def lock_run_folder(run_dir: str | Path) -> Iterator[None]:
-    """Hold ``RUN_DIR/.vicbench.lock`` (exclusive, non-blocking) for the body; ``ConfigError`` if held elsewhere."""
-    run_dir = Path(run_dir)
-    path = run_dir / LOCK_FILE
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    except OSError as exc:
-        raise ConfigError(f"--out: cannot create or lock {str(run_dir)!r} ({exc.strerror or exc})") from exc
-    try:
-        if fcntl is not None:
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                owner = ""
-                with contextlib.suppress(OSError, ValueError):
-                    owner = f" (pid {int(os.pread(fd, 32, 0).decode().strip() or 0)})"
-                raise ConfigError(
-                    f"--out: {str(run_dir)!r} is in use by another vicbench run{owner}; wait for it to end "
-                    "or use another folder"
-                ) from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+def lock_run_folder(run_dir: str | Path, what: str = "--out") -> Iterator[None]:
+    """Hold ``RUN_DIR/.vicbench.lock`` (exclusive, non-blocking) for the body; ``ConfigError`` if held elsewhere.
+
+    The lock file is opened without following links and never truncated
+    (:func:`vicbench.folder_lock.lock_folder`); ``what`` names the folder in messages
+    (``"--out"`` for a run, the positional ``RUN_DIR`` for ``vicbench report``).
+    """
+    with lock_folder(run_dir, what, "vicbench run"):
         yield
-    finally:
-        os.close(fd)  # releases the lock
 
 
 @contextlib.contextmanager
