@@ -109,6 +109,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="let a grown suite or sweep (more seeds, policies, grid values) run into --out: only new episodes run",
     )
+    run.add_argument(
+        "--max-episodes",
+        type=int,
+        metavar="N",
+        help="refuse a suite or sweep of more than N episodes (default: its max_episodes, 20000)",
+    )
     run.add_argument("--retry-failed", action="store_true", help="rerun failed episodes found in --out")
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -161,6 +167,8 @@ def _suite_from_args(args: argparse.Namespace) -> Any:
         changes["workers"] = args.workers
     if args.no_figures:
         changes["figures"] = False
+    if args.max_episodes is not None:
+        changes["max_episodes"] = args.max_episodes
     if changes:
         suite = suite.replace(**changes)
     if args.env_kwarg:  # the user's values win over the suite's, ``params`` merged key by key
@@ -194,6 +202,8 @@ def _cmd_run_sweep(args: argparse.Namespace) -> int:
         changes["seeds"] = args.seeds
     if args.no_figures:
         changes["figures"] = False
+    if args.max_episodes is not None:
+        changes["max_episodes"] = args.max_episodes
     if changes:
         sweep = sweep.replace(suite=sweep.suite.replace(**changes))
     backend = _backend_from_args(args, sweep.suite)
@@ -210,7 +220,7 @@ def _cmd_run_sweep(args: argparse.Namespace) -> int:
                 retry_failed=args.retry_failed,
             )
     except KeyboardInterrupt:
-        print(f"vicbench: interrupted; finished episodes are saved, rerun with --out {out} to resume", file=sys.stderr)
+        _interrupted(out)
         return 130
     result = run.result
     _warn_damaged(result.damaged, "that episode was rerun")
@@ -222,6 +232,14 @@ def _cmd_run_sweep(args: argparse.Namespace) -> int:
         file=sys.stderr,
     )
     return 1 if result.failed else 0
+
+
+def _interrupted(out: Path) -> None:
+    """Say what an interrupted run left: a resumable folder, or nothing at all (stopped while planning)."""
+    if (out / "config.json").is_file():
+        print(f"vicbench: interrupted; finished episodes are saved, rerun with --out {out} to resume", file=sys.stderr)
+    else:
+        print("vicbench: interrupted before the run folder was written; nothing to resume", file=sys.stderr)
 
 
 def _warn_damaged(lines: Sequence[str], action: str) -> None:
@@ -250,7 +268,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 suite, out, progress=not args.no_progress, retry_failed=args.retry_failed, backend=backend
             )
     except KeyboardInterrupt:
-        print(f"vicbench: interrupted; finished episodes are saved, rerun with --out {out} to resume", file=sys.stderr)
+        _interrupted(out)
         return 130
     assert result.report is not None
     _warn_damaged(result.damaged, "that episode was rerun")
@@ -272,7 +290,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if args.run_dir.is_dir():
         with lock_run_folder(args.run_dir, "RUN_DIR"):  # not while a run owns the folder
             report = write_report(args.run_dir, figures=figures)
-            sweep_markdown = _report_sweep(args.run_dir)
+            sweep_markdown = _report_sweep(args.run_dir, figures=not args.no_figures)
     else:
         report = write_report(args.run_dir, figures=figures)  # names the missing folder
     _warn_damaged(report.damaged, "rerun `vicbench run` on this folder to redo that episode")
@@ -280,12 +298,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def _report_sweep(run_dir: Path) -> str:
+def _report_sweep(run_dir: Path, figures: bool = True) -> str:
     """On a sweep folder, also re-render the grouped summary and the sweep's figure; its markdown ("" if none)."""
     from vicbench.benchmark.sweep import read_sweep_file, write_sweep_report
 
     plan = read_sweep_file(run_dir)
-    return write_sweep_report(run_dir, plan).markdown if plan is not None else ""
+    return write_sweep_report(run_dir, plan, figures=figures).markdown if plan is not None else ""
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
@@ -417,6 +435,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except VicbenchError as exc:
         print(f"vicbench: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a full disk, a read-only file system...: named, never a traceback
+        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        print(f"vicbench: error: cannot read or write{where} ({exc.strerror or exc})", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("vicbench: interrupted", file=sys.stderr)

@@ -118,7 +118,12 @@ class LocalBackend:
         if self.workers == 1 or len(todo) == 1:
             for task in todo:
                 running(1)
-                row = run_and_save(task, str(run_dir))
+                try:
+                    row = run_and_save(task, str(run_dir))
+                except OSError as exc:  # as the pool reports it: the episode ran, its files cannot be saved
+                    raise VicbenchError(
+                        f"{task.key}: the episode's files cannot be saved in {str(run_dir)!r} ({exc.strerror or exc})"
+                    ) from exc
                 running(0)
                 done(task, row)
             return

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib.resources
+import importlib.util
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -63,6 +64,21 @@ def _as_file(text: str) -> Path | None:
         return None
 
 
+def _module_source(module: str) -> Path | None:
+    """The source file of the importable module ``module`` (``None``: not found, built in, or not a file)."""
+    if not module or len(module) > _MAX_NAME or not all(part.isidentifier() for part in module.split(".")):
+        return None
+    try:
+        spec = importlib.util.find_spec(module)
+    except (ImportError, ValueError, AttributeError):
+        return None
+    origin = getattr(spec, "origin", None)
+    if not origin or not getattr(spec, "has_location", False):
+        return None
+    path = Path(origin)
+    return path if path.is_file() else None
+
+
 def _default_reference() -> Path:
     return Path(str(importlib.resources.files("vicbench") / "data" / "reference_default.npz"))
 
@@ -70,7 +86,9 @@ def _default_reference() -> Path:
 def dependency_digests(*settings: Any, policy_name: str = "") -> dict[str, str]:
     """``{file name as written: sha256}`` for every existing file named in ``settings``.
 
-    ``policy_name`` of the form ``path/to/file.py:Class`` adds that file. The
+    ``policy_name`` of the form ``path/to/file.py:Class`` adds that file, ``pkg.mod:Class`` the source
+    file of the module ``pkg.mod`` (key ``<module pkg.mod>``), so editing a plug-in makes its episodes
+    stale either way. The
     shipped default reference model is always included (key
     :data:`DEFAULT_REFERENCE_KEY`).
     """
@@ -79,6 +97,10 @@ def dependency_digests(*settings: Any, policy_name: str = "") -> dict[str, str]:
     module, sep, _attr = policy_name.rpartition(":")
     if sep and module:
         names.append(module)
+        if _as_file(module) is None:  # an import path pkg.mod:Class: the module's source file
+            source = _module_source(module)
+            if source is not None:
+                out[f"<module {module}>"] = file_digest(source)
     for name in names:
         path = _as_file(name)
         if path is not None:

@@ -95,7 +95,11 @@ class EpisodeTask:
 
 
 def suite_tasks(suite: SuiteConfig) -> list[EpisodeTask]:
-    """Every episode of ``suite``, ordered policy, condition, seed (the order of the tables)."""
+    """Every episode of ``suite``, ordered policy, condition, seed (the order of the tables).
+
+    Counted first: more than ``suite.max_episodes`` is a :class:`ConfigError` before any task is built.
+    """
+    suite.check_episode_count()
     return [
         EpisodeTask(
             policy=p,

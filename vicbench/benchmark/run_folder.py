@@ -50,9 +50,9 @@ __all__ = [
     "suite_inputs",
 ]
 
-RESULT_NEUTRAL_KEYS: tuple[str, ...] = ("workers", "start_method", "figures", "description")
+RESULT_NEUTRAL_KEYS: tuple[str, ...] = ("workers", "start_method", "figures", "description", "max_episodes")
 """Suite fields that may differ between runs sharing a folder (they do not change any result)."""
-EXECUTION_FIELDS: tuple[str, ...] = ("workers", "start_method")
+EXECUTION_FIELDS: tuple[str, ...] = ("workers", "start_method", "max_episodes")
 """Suite fields that say how to run, not what: ``--extend`` and a sweep's resume ignore their changes."""
 
 _RUN_ENTRIES = {

@@ -38,6 +38,7 @@ from vicbench.validation import check_count
 
 __all__ = [
     "DEFAULT_ENV_IDS",
+    "MAX_EPISODES",
     "MAX_SEED",
     "MAX_SEEDS",
     "START_METHODS",
@@ -60,6 +61,11 @@ MAX_SEEDS: int = 100_000
 
 MAX_SEED: int = 2**63 - 1
 """Largest seed (an int64 in the CSV tables)."""
+
+MAX_EPISODES: int = 20_000
+"""Default cap on the episodes of one suite or sweep (field ``max_episodes``, ``--max-episodes``): the
+episode list is counted before it is built, so a typo'd grid or ``draws: 1000000000`` is refused at once
+instead of filling the memory. Raise it in the file or on the command line for a deliberately large study."""
 
 _LABEL_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 
@@ -185,6 +191,8 @@ class SuiteConfig:
             interpreter (see :mod:`vicbench.benchmark.worker_pool`), as with ``spawn``.
         max_decisions: safety cap on decisions per episode (``None``: until the env ends it).
         figures: render the figures after the run.
+        max_episodes: most episodes the suite (or a sweep over it) may expand to (:data:`MAX_EPISODES`);
+            counted before anything is built.
     """
 
     name: str = "suite"
@@ -199,6 +207,7 @@ class SuiteConfig:
     start_method: str = "spawn"
     max_decisions: int | None = None
     figures: bool = True
+    max_episodes: int = MAX_EPISODES
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -245,6 +254,7 @@ class SuiteConfig:
         _positive_int("max_decisions", self.max_decisions, optional=True)
         if not isinstance(self.figures, bool):
             raise ConfigError(f"figures: expected a bool (true or false), got {self.figures!r}")
+        _positive_int("max_episodes", self.max_episodes)
 
     @property
     def resolved_env_ids(self) -> dict[str, str]:
@@ -295,7 +305,23 @@ class SuiteConfig:
             "start_method": self.start_method,
             "max_decisions": self.max_decisions,
             "figures": self.figures,
+            "max_episodes": self.max_episodes,
         }
+
+    @property
+    def episode_count(self) -> int:
+        """Policies x conditions x seeds, without building a task."""
+        return len(self.policies) * len(self.conditions) * len(self.seeds)
+
+    def check_episode_count(self, count: int | None = None, what: str = "suite") -> None:
+        """Refuse ``count`` episodes (default :attr:`episode_count`) above :attr:`max_episodes`."""
+        n = self.episode_count if count is None else count
+        if n > self.max_episodes:
+            raise ConfigError(
+                f"max_episodes: the {what} has {n} episodes, more than max_episodes = {self.max_episodes}; "
+                "nothing was built or written. Shrink it, or raise max_episodes (in the file or with "
+                "--max-episodes N) if you mean to run that many"
+            )
 
 
 def builtin_suites() -> dict[str, Path]:

@@ -44,13 +44,13 @@ import dataclasses
 import inspect
 import json
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from vicbench.benchmark.suite import SuiteConfig, load_suite
 from vicbench.config_loading import from_mapping
@@ -172,9 +172,17 @@ class Axis:
         return f"policy:{self.owner}" if self.target == "policy" else "env"
 
 
+_KEY_RE = re.compile(r"^[A-Za-z0-9_.+-]+$")
+
+
 def _parse_key(where: str, key: Any) -> tuple[str, str, str]:
     if not isinstance(key, str):
         raise ConfigError(f"{where}: parameter keys must be strings, got {key!r}")
+    if not _KEY_RE.match(key):
+        raise ConfigError(
+            f"{where}: {key!r}: a parameter key may hold only letters, digits and _ . + - "
+            "(it names table columns and figure files)"
+        )
     target, _, rest = key.partition(".")
     if target not in TARGETS:
         raise ConfigError(f"{where}.{key}: unknown target {target!r}; expected {_KEY_HELP}")
@@ -214,12 +222,19 @@ def _env_field_check(where: str, dotted: str) -> None:
 
 
 def _policy_param_names(name: str) -> set[str] | None:
-    """Keyword parameters the policy ``name`` accepts, or ``None`` when it takes arbitrary ones."""
-    from vicbench.optimize import StiffnessQPParams
-    from vicbench.policies.optimal import OptimalStiffness
-    from vicbench.policies.registry import resolve_policy
+    """Keyword parameters the policy ``name`` accepts, or ``None`` when it takes arbitrary ones.
 
-    factory = resolve_policy(name)
+    ``NAME+shield`` takes the parameters of ``NAME``; the built-ins ``RL`` and ``SB3`` those of their classes.
+    """
+    from vicbench.optimize import StiffnessQPParams
+    from vicbench.policies import registry
+    from vicbench.policies.optimal import OptimalStiffness
+
+    factory: Any = registry.resolve_policy(_base_policy_name(name))
+    if factory is registry.BUILTIN_POLICIES.get("RL") or factory is registry.BUILTIN_POLICIES.get("SB3"):
+        from vicbench.rl.policy import SB3Policy, TrainedPolicy
+
+        factory = TrainedPolicy if factory is registry.BUILTIN_POLICIES.get("RL") else SB3Policy
     try:
         sig = inspect.signature(factory)
     except (TypeError, ValueError):
@@ -231,6 +246,15 @@ def _policy_param_names(name: str) -> set[str] | None:
             return names | {f.name for f in dataclasses.fields(StiffnessQPParams)}
         return None
     return names
+
+
+def _base_policy_name(name: str) -> str:
+    """``"OS"`` for ``"OS+shield"``: the policy the shield wraps (its parameters are the wrapped policy's)."""
+    from vicbench.policies.shield import SHIELD_SUFFIX
+
+    if name.endswith(SHIELD_SUFFIX) and len(name) > len(SHIELD_SUFFIX):
+        return name[: -len(SHIELD_SUFFIX)]
+    return name
 
 
 def _load_program(where: str, value: Any) -> tuple[dict[str, Any], ...] | None:
@@ -266,6 +290,27 @@ def paper_program() -> tuple[dict[str, Any], ...]:
     from vicbench.envs.disturbances import paper_yaml_path
 
     return _load_program("program", str(paper_yaml_path())) or ()
+
+
+DISTURBED_ENV_SUFFIX = "TableCleaningDisturbed-v0"
+"""Id suffix of the environment whose built-in program is the paper's."""
+
+
+def _own_program(
+    suite: SuiteConfig, condition: str, program: tuple[dict[str, Any], ...] | None, listed: bool
+) -> tuple[dict[str, Any], ...] | None:
+    given = suite.kwargs_for(condition).get("disturbances")
+    if isinstance(given, (list, tuple)):
+        return tuple(copy.deepcopy(dict(d)) for d in given if isinstance(d, Mapping))
+    if isinstance(given, str):
+        if given == "random":
+            return None
+        return _load_program(f"condition_kwargs.{condition}.disturbances", given)
+    if program is not None and listed:
+        return copy.deepcopy(program)
+    if suite.env_id(condition).endswith(DISTURBED_ENV_SUFFIX):
+        return copy.deepcopy(program) if program is not None else paper_program()
+    return None
 
 
 def find_disturbance(program: Sequence[Mapping[str, Any]], owner: str) -> int | None:
@@ -325,6 +370,16 @@ class SweepConfig:
         """The program ``disturbance.*`` varies."""
         return copy.deepcopy(self.program) if self.program is not None else paper_program()
 
+    def program_for(self, condition: str) -> tuple[dict[str, Any], ...] | None:
+        """The fixed program ``disturbance.*`` varies in ``condition``; ``None`` when it has none.
+
+        In order: the condition's own ``disturbances`` (a list or a YAML path; ``"random"``: none), the
+        sweep's ``program`` for a condition listed in ``disturbance_conditions``, the paper's program of the
+        disturbed environment. The nominal and random environments have no fixed program (the random one
+        draws a new program each episode), so ``disturbance.*`` keys never apply to them implicitly.
+        """
+        return _own_program(self.suite, condition, self.program, condition in self.disturbance_conditions)
+
     def replace(self, **changes: Any) -> SweepConfig:
         """A copy with fields replaced."""
         return dataclasses.replace(self, **changes)
@@ -375,8 +430,10 @@ class SweepConfig:
             raise ConfigError(f"random.params.{both[0]}: also in grid; sweep each parameter one way")
         program = _load_program("program", values.get("program"))
         dc_value = values.get("disturbance_conditions")
-        if dc_value is None:
-            dist_conds = tuple(c for c in suite.conditions if c != "nominal")
+        if dc_value is None:  # the conditions with a fixed program (not nominal, not random)
+            dist_conds = tuple(
+                c for c in suite.conditions if c != "nominal" and _own_program(suite, c, program, False) is not None
+            )
         else:
             if isinstance(dc_value, str) or not isinstance(dc_value, Sequence):
                 raise ConfigError(f"disturbance_conditions: expected a list of condition names, got {dc_value!r}")
@@ -459,9 +516,22 @@ def _check_axes(sweep: SweepConfig) -> None:
     from vicbench.policies.optimal import OptimalStiffness
 
     labels = {p.label: p for p in sweep.suite.policies}
-    program = sweep.resolved_program() if any(a.target == "disturbance" for a in sweep.axes) else ()
-    if program and not sweep.disturbance_conditions:
-        raise ConfigError("disturbance_conditions: disturbance.* parameters are swept but no condition takes them")
+    programs: dict[str, tuple[dict[str, Any], ...]] = {}
+    if any(a.target == "disturbance" for a in sweep.axes):
+        if not sweep.disturbance_conditions:
+            raise ConfigError(
+                "disturbance_conditions: disturbance.* parameters are swept but no condition has a fixed "
+                "disturbance program to vary (nominal has none, random draws a new one each episode)"
+            )
+        for cond in sweep.disturbance_conditions:
+            own = sweep.program_for(cond)
+            if own is None:
+                raise ConfigError(
+                    f"disturbance_conditions: condition {cond!r} has no fixed disturbance program for "
+                    "disturbance.* to vary (the random environment draws a new one each episode); leave it out "
+                    "or give it a program"
+                )
+            programs[cond] = own
     for axis in sweep.axes:
         where = _where(axis)
         if axis.target == "policy":
@@ -470,19 +540,20 @@ def _check_axes(sweep: SweepConfig) -> None:
             spec = labels[axis.owner]
             names = _policy_param_names(spec.name)
             if names is not None and axis.name not in names:
-                raise ConfigError(
-                    f"{where}: {spec.name} has no parameter {axis.name!r}; parameters: {', '.join(sorted(names))}"
-                )
+                accepted = f"parameters: {', '.join(sorted(names))}" if names else "it takes no parameters"
+                raise ConfigError(f"{where}: {spec.name} has no parameter {axis.name!r}; {accepted}")
             qp_fields = {f.name for f in dataclasses.fields(StiffnessQPParams)}
             from vicbench.policies.registry import resolve_policy
 
-            if resolve_policy(spec.name) is OptimalStiffness and axis.name in qp_fields:
+            if resolve_policy(_base_policy_name(spec.name)) is OptimalStiffness and axis.name in qp_fields:
                 base_qp = {k: v for k, v in spec.params.items() if k in qp_fields}
                 for v in _axis_values(axis):
                     try:
                         dataclasses.replace(StiffnessQPParams(), **{**base_qp, axis.name: v})
                     except (ConfigError, TypeError, ValueError) as exc:
                         raise ConfigError(f"{where} = {v!r}: {exc}") from None
+        elif axis.target == "kwarg":
+            _check_kwarg_axis(sweep, axis, where)
         elif axis.target == "env":
             _env_field_check(where, axis.name)
             for cond in sweep.suite.conditions:
@@ -495,15 +566,94 @@ def _check_axes(sweep: SweepConfig) -> None:
                     except (ConfigError, TypeError, ValueError) as exc:
                         raise ConfigError(f"{where} = {v!r}: {exc}") from None
         elif axis.target == "disturbance":
-            index = find_disturbance(program, axis.owner)
-            if index is None:
-                names = [str(d.get("name") or i) for i, d in enumerate(program)]
-                raise ConfigError(f"{where}: no disturbance {axis.owner!r} in the program; names: {', '.join(names)}")
-            for v in _axis_values(axis):
-                try:
-                    disturbance_from_mapping({**program[index], axis.name: v})
-                except (ConfigError, TypeError, ValueError) as exc:
-                    raise ConfigError(f"{where} = {v!r}: {exc}") from None
+            for cond, program in programs.items():
+                index = find_disturbance(program, axis.owner)
+                if index is None:
+                    names = [str(d.get("name") or i) for i, d in enumerate(program)]
+                    raise ConfigError(
+                        f"{where}: no disturbance {axis.owner!r} in the program of condition {cond!r}; "
+                        f"names: {', '.join(names)}"
+                    )
+                for v in _axis_values(axis):
+                    try:
+                        disturbance_from_mapping({**program[index], axis.name: v})
+                    except (ConfigError, TypeError, ValueError) as exc:
+                        raise ConfigError(f"{where} = {v!r}: {exc}") from None
+
+
+_GYM_MAKE_KWARGS = ("max_episode_steps", "disable_env_checker", "order_enforce")
+"""``gym.make``'s own keywords (accepted for every env id, passed to Gymnasium)."""
+
+
+def _vicbench_env_kwargs() -> set[str]:
+    """The keyword arguments of vicbench's environment (``condition`` is set by its env id)."""
+    from vicbench.envs.table_cleaning import TableCleaningEnv
+
+    names = set(inspect.signature(TableCleaningEnv.__init__).parameters) - {"self", "condition"}
+    return names | set(_GYM_MAKE_KWARGS)
+
+
+def _check_kwarg_axis(sweep: SweepConfig, axis: Axis, where: str) -> None:
+    """``kwarg.<name>``: a keyword of the conditions' environment, each value valid for it (checked at load).
+
+    For vicbench's environments the name must be one of their keywords and every value is checked as the
+    environment checks it (without building one); another environment's keyword must be an identifier.
+    """
+    from vicbench.benchmark.suite import DEFAULT_ENV_IDS
+
+    if not axis.name.isidentifier():
+        raise ConfigError(f"{where}: {axis.name!r} is not a keyword name (gym.make keyword arguments are identifiers)")
+    ours = [c for c in sweep.suite.conditions if sweep.suite.env_id(c) in DEFAULT_ENV_IDS.values()]
+    if not ours:
+        return
+    known = _vicbench_env_kwargs()
+    if axis.name not in known:
+        raise ConfigError(
+            f"{where}: {axis.name!r} is not a keyword of vicbench's environments; keywords: {', '.join(sorted(known))}"
+        )
+    for v in _axis_values(axis):
+        try:
+            _check_kwarg_value(sweep, ours, axis.name, v)
+        except (ConfigError, TypeError, ValueError) as exc:
+            raise ConfigError(f"{where} = {v!r}: {exc}") from None
+
+
+def _check_kwarg_value(sweep: SweepConfig, conditions: list[str], name: str, value: Any) -> None:
+    from vicbench.config_loading import merge_params, override
+    from vicbench.envs.params import TableCleaningParams, resolve_params
+
+    if name in ("decision_every", "max_episode_seconds"):
+        for cond in conditions:
+            base = resolve_params(merge_params(None, sweep.suite.kwargs_for(cond).get("params")))
+            if value is not None:
+                override(base, {name: value})
+    elif name == "params":
+        for cond in conditions:
+            merged = merge_params(sweep.suite.kwargs_for(cond).get("params"), value)
+            if not isinstance(merged, TableCleaningParams):
+                resolve_params(merged)
+    elif name == "disturbances":
+        if value is not None and value != "random":
+            _load_program("disturbances", value)
+    elif name == "reference":
+        if value is not None:
+            from vicbench.learning import load_model
+
+            if not isinstance(value, str):
+                raise ConfigError(f"reference: expected a model file path or null, got {value!r}")
+            load_model(value)
+    elif name == "render_mode":
+        if value not in (None, "rgb_array"):
+            raise ConfigError("render_mode: a sweep renders nothing; expected null or 'rgb_array'")
+    elif name == "render_size":
+        ok = isinstance(value, list) and len(value) == 2
+        if not ok or not all(isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 8192 for v in value):
+            raise ConfigError(f"render_size: expected [height, width], integers in [1, 8192], got {value!r}")
+    elif name == "max_episode_steps":
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            raise ConfigError(f"max_episode_steps: expected an integer >= 1 or null, got {value!r}")
+    elif not isinstance(value, bool):
+        raise ConfigError(f"{name}: expected true or false, got {value!r}")
 
 
 def _figure(value: Any, sweep: SweepConfig) -> SweepFigure | None:
@@ -524,12 +674,17 @@ def _figure(value: Any, sweep: SweepConfig) -> SweepFigure | None:
 
 
 def load_sweep(path: str | Path) -> SweepConfig:
-    """Load and validate a sweep YAML file."""
+    """Load and validate a sweep YAML file (through :func:`~vicbench.config_loading.load_yaml`: a key given
+    twice, non-UTF-8 text, alias bombs are named errors); an empty file is an error, not "the defaults"."""
+    from vicbench.config_loading import load_yaml
+
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"sweep: file {str(path)!r} not found")
-    try:
-        values = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"sweep {str(path)!r}: not valid YAML ({exc})") from exc
-    return SweepConfig.from_dict(values or {}, source=str(path))
+    values = load_yaml(path, f"sweep {str(path)!r}")
+    if values is None or values == {}:
+        raise ConfigError(
+            f"sweep {str(path)!r}: the file is empty; give at least 'policies', 'conditions', 'seeds' and a "
+            "'grid' or 'random' (see configs/sweeps/)"
+        )
+    return SweepConfig.from_dict(values, source=str(path))

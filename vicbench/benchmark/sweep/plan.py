@@ -20,6 +20,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import zlib
 from dataclasses import dataclass
 from typing import Any
@@ -28,21 +29,32 @@ import numpy as np
 
 from vicbench.benchmark.episode_task import EpisodeTask, suite_tasks
 from vicbench.benchmark.suite import PolicySpec, SuiteConfig
-from vicbench.benchmark.sweep.config import Axis, SweepConfig, find_disturbance
+from vicbench.benchmark.sweep.config import DISTURBED_ENV_SUFFIX, Axis, SweepConfig, find_disturbance
 from vicbench.config_loading import merge_params, params_overrides
 from vicbench.errors import ConfigError
 
-__all__ = ["SweepEpisode", "SweepPlan", "Variant", "episode_key", "expand_sweep"]
-
-DISTURBED_ENV_SUFFIX = "TableCleaningDisturbed-v0"
+__all__ = ["SweepEpisode", "SweepPlan", "Variant", "count_sweep_episodes", "episode_key", "expand_sweep"]
 
 
 def _blob(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
+VARIANT_DIGEST_HEX: int = 16
+"""Hex digits of a variant's name digest (64 bits: 8 collided, e.g. ``eps`` 0.117606 and 0.17594)."""
+
+
 def _short_hash(value: Any) -> str:
-    return hashlib.sha256(_blob(value).encode()).hexdigest()[:8]
+    return hashlib.sha256(_blob(value).encode()).hexdigest()[:VARIANT_DIGEST_HEX]
+
+
+def _check_distinct(variants: list[Variant], what: str) -> None:
+    """Two variants with different values never share a name (a guard: a digest collision is an error)."""
+    seen: dict[str, Variant] = {}
+    for v in variants:
+        other = seen.setdefault(v.name, v)
+        if other is not v and _blob(other.values) != _blob(v.values):
+            raise ConfigError(f"{what} {v.name!r}: two variants ({other.values} and {v.values}) share a name")
 
 
 @dataclass(frozen=True)
@@ -145,8 +157,10 @@ def _condition_kwargs(sweep: SweepConfig, base: str, values: dict[str, Any]) -> 
             kwargs["params"] = merge_params(kwargs.get("params"), {axis.name: copy.deepcopy(value)})
         elif axis.target == "disturbance":
             if program is None:
-                given = kwargs.get("disturbances")
-                program = copy.deepcopy(list(given)) if isinstance(given, list) else list(sweep.resolved_program())
+                own = sweep.program_for(base)
+                if own is None:  # refused at load (SweepConfig); a hand-built config gets the same message
+                    raise ConfigError(f"{key}: condition {base!r} has no fixed disturbance program to vary")
+                program = list(own)
             index = find_disturbance(program, axis.owner)
             if index is None:
                 raise ConfigError(f"{key}: no disturbance {axis.owner!r} in the program of condition {base!r}")
@@ -205,8 +219,36 @@ class SweepPlan:
         }
 
 
+def _variant_count(sweep: SweepConfig, select: Any) -> int:
+    """At most this many variants (equal random draws merge, so the true count may be lower)."""
+    n = math.prod(len(a.values or ()) for a in sweep.grid if select(a))
+    return n * (sweep.draws if any(select(a) for a in sweep.random) else 1)
+
+
+def count_sweep_episodes(sweep: SweepConfig) -> int:
+    """The episodes :func:`expand_sweep` would build (an upper bound), computed without expanding anything."""
+    suite = sweep.suite
+    policies = sum(
+        _variant_count(sweep, lambda a, label=p.label: a.target == "policy" and a.owner == label)
+        for p in suite.policies
+    )
+    conditions = 0
+    for c in suite.conditions:
+        takes_program = c in sweep.disturbance_conditions
+        conditions += _variant_count(
+            sweep,
+            lambda a, t=takes_program: a.target in ("env", "kwarg") or (a.target == "disturbance" and t),
+        )
+    return policies * conditions * len(suite.seeds)
+
+
 def expand_sweep(sweep: SweepConfig) -> SweepPlan:
-    """Expand ``sweep`` into its variants, compiled suite and episodes (each with its key)."""
+    """Expand ``sweep`` into its variants, compiled suite and episodes (each with its key).
+
+    The episodes are counted first (:func:`count_sweep_episodes`): more than the suite's
+    ``max_episodes`` is a :class:`ConfigError` before any variant is drawn or built.
+    """
+    sweep.suite.check_episode_count(count_sweep_episodes(sweep), "sweep")
     _check_randomised(sweep)
     suite = sweep.suite
     policy_variants: list[Variant] = []
@@ -238,6 +280,8 @@ def expand_sweep(sweep: SweepConfig) -> SweepPlan:
         env_kwargs={},
         condition_kwargs={v.name: condition_kwargs[v.name] for v in condition_variants},
     )
+    _check_distinct(policy_variants, "policy variant")
+    _check_distinct(condition_variants, "condition variant")
     pol_values = {v.name: v.values for v in policy_variants}
     cond_values = {v.name: v.values for v in condition_variants}
     episodes = tuple(

@@ -7,14 +7,17 @@ groups it by suite policy, suite condition and every swept parameter: mean
 and sample std (``ddof = 1``) of each metric over the ok episodes (the
 seeds). :func:`write_sweep_report` writes ``sweep_summary.csv``,
 ``sweep_summary.md`` and, when the sweep declares one, the figure
-``figures/sweep_<metric>_vs_<param>.png`` (:func:`sweep_figure`).
+``figures/sweep_<metric>_vs_<param>.png`` (:func:`sweep_figure`; the name made safe by
+:func:`figure_file_name`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,9 +32,10 @@ from vicbench.benchmark.tables import SUMMARY_MD_METRICS
 from vicbench.errors import ConfigError, DataFormatError
 from vicbench.io_atomic import atomic_write_bytes, atomic_write_text
 
-__all__ = ["SweepReport", "sweep_figure", "sweep_frame", "sweep_summary", "write_sweep_report"]
+__all__ = ["SweepReport", "figure_file_name", "sweep_figure", "sweep_frame", "sweep_summary", "write_sweep_report"]
 
 BASE_COLUMNS: tuple[str, ...] = ("base_policy", "base_condition")
+_SAFE = re.compile(r"[^A-Za-z0-9_.+-]")
 
 
 @dataclass
@@ -141,8 +145,21 @@ def sweep_figure(frame: pd.DataFrame, metric: str, param: str) -> bytes:
     return buf.getvalue()
 
 
-def write_sweep_report(run_dir: str | Path, plan: dict[str, Any]) -> SweepReport:
-    """Write ``sweep_summary.csv``, ``sweep_summary.md`` and the declared figure from ``episodes.csv``."""
+def figure_file_name(metric: str, param: str) -> str:
+    """``sweep_<metric>_vs_<param>.png`` with every character outside ``[A-Za-z0-9_.+-]`` replaced by ``_``.
+
+    The name is one plain file name whatever the (possibly crafted) ``sweep.json`` says: no separator, so
+    the figure lands in ``figures/`` and nowhere else; a long name is cut and given a digest.
+    """
+    stem = f"sweep_{_SAFE.sub('_', str(metric))}_vs_{_SAFE.sub('_', str(param))}"
+    if len(stem) > 120:
+        digest = hashlib.sha256(f"{metric}\0{param}".encode()).hexdigest()[:16]
+        stem = f"{stem[:100]}-{digest}"
+    return f"{stem}.png"
+
+
+def write_sweep_report(run_dir: str | Path, plan: dict[str, Any], *, figures: bool = True) -> SweepReport:
+    """Write ``sweep_summary.csv``, ``sweep_summary.md`` and (``figures``) the declared figure from ``episodes.csv``."""
     run_dir = Path(run_dir)
     episodes = read_episodes_csv(run_dir / "episodes.csv")
     params = list(plan["params"])
@@ -154,8 +171,8 @@ def write_sweep_report(run_dir: str | Path, plan: dict[str, Any]) -> SweepReport
     atomic_write_text(files[0], summary.to_csv(index=False))
     atomic_write_text(files[1], markdown)
     fig = plan["sweep"].get("figure")
-    if fig:
-        path = run_dir / "figures" / f"sweep_{fig['metric']}_vs_{fig['param']}.png"
+    if fig and figures:
+        path = run_dir / "figures" / figure_file_name(fig["metric"], fig["param"])
         atomic_write_bytes(path, sweep_figure(frame, fig["metric"], fig["param"]))
         files.append(path)
     return SweepReport(frame, summary, markdown, files)

@@ -27,6 +27,7 @@ from vicbench.benchmark.backends import Backend
 from vicbench.benchmark.report import CONFIG_FILE, read_config_document, write_config
 from vicbench.benchmark.run_folder import (
     EXECUTION_FIELDS,
+    RESULT_NEUTRAL_KEYS,
     check_extension,
     check_run_folder,
     describe_changes,
@@ -75,7 +76,7 @@ def read_sweep_file(run_dir: str | Path) -> dict[str, Any] | None:
 
 
 def _what(doc: dict[str, Any]) -> dict[str, Any]:
-    what = {k: v for k, v in doc["sweep"].items() if k not in EXECUTION_FIELDS}
+    what = {k: v for k, v in doc["sweep"].items() if k not in EXECUTION_FIELDS and k not in RESULT_NEUTRAL_KEYS}
     what["vicbench_version"] = doc.get("vicbench")
     return what
 
@@ -160,5 +161,7 @@ def run_sweep(
         on_episode=on_episode,
         backend=backend,
     )
-    report = write_sweep_report(run_dir, plan.to_dict()) if result.report is not None else None
+    report = (
+        write_sweep_report(run_dir, plan.to_dict(), figures=plan.suite.figures) if result.report is not None else None
+    )
     return SweepRun(plan, result, report)
