@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 
 from vicbench.closed_loop import ClosedLoop
-from vicbench.control.numpy_controller import NumpyImpedanceController
+from vicbench.control.numpy_impedance import NumpyImpedanceController
 from vicbench.kernels import impedance
 
 _FIRST_CALLS = """

@@ -2,12 +2,15 @@
 
 Measures microseconds per solve for
 
-* ``exact``: :class:`vicbench.optimize.ExactSolver` end to end (input checks, solve, result object),
-  with inputs as tuples of floats and as NumPy arrays (pure Python floats: the compiled kernel's oracle);
-* ``exact kernel``: the same algorithm compiled (:mod:`vicbench.kernels.exact_qp`), called once per
-  instance from Python on a packed input array (``ExactSolver.solve_packed``: no validation, no result
-  object, like the direct generic-solver calls), and over all instances in one call (``solve_many``);
-  both are checked bit for bit against ``exact``;
+* ``OS policy``: :meth:`vicbench.policies.OptimalStiffness.act` on observations holding each instance
+  (NumPy arrays, as the environment gives them): the decision the benchmark's OS episodes make;
+* ``exact``: :class:`vicbench.optimize.ExactSolver` end to end (input checks, the compiled kernel
+  :mod:`vicbench.kernels.exact_qp`, result object), with inputs as NumPy arrays (the policy's call
+  ``solver.solve(obs[...], ...)``) and as tuples of floats;
+* ``exact kernel``: the compiled solve alone, called once per instance from Python on a packed input
+  array (``ExactSolver.solve_packed``: no validation, no result object, like the direct generic-solver
+  calls), and over all instances in one call (``solve_many``); both are checked bit for bit against
+  ``exact`` and the policy's action;
 * every installed qpsolvers backend through ``qpsolvers.solve_problem`` on prebuilt (preconditioned)
   matrices with the pinned tolerances of ``DEFAULT_BACKEND_OPTIONS`` (matrix building is *not*
   timed, which favours the generic solvers), plus Clarabel through vicbench's own
@@ -15,9 +18,10 @@ Measures microseconds per solve for
 * generic backends called directly through their native APIs (daqp, quadprog, clarabel) on the
   same prebuilt matrices; the fastest one is the one the targets refer to.
 
-Accuracy is reported as max |k - k_exact| [N/m] per backend. Targets: exact >= 50x faster than
-Clarabel via qpsolvers, < 5 us per solve; the compiled exact solve (one call per instance) >= 4x faster
-than the fastest direct generic backend's bare solve (one call per instance on prebuilt matrices).
+Accuracy is reported as max |k - k_exact| [N/m] per backend. Targets: exact (the policy's call, NumPy
+arrays) >= 50x faster than Clarabel via qpsolvers, < 5 us per solve; the compiled exact solve (one call
+per instance) >= 4x faster than the fastest direct generic backend's bare solve (one call per instance
+on prebuilt matrices).
 The last line is ``RESULT {json}``.
 
 Timings are the best of up to 5 rounds (fewer for the slow backends), to damp noise from other
@@ -39,11 +43,14 @@ import warnings
 from collections.abc import Callable, Iterator
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import scipy.sparse as sps
 
+import vicbench  # noqa: F401  (registers the environments)
 from vicbench.optimize import ExactSolver, QpsolversSolver, StiffnessQPParams, build_step_problem, installed_backends
 from vicbench.optimize.qpsolvers_solver import DEFAULT_BACKEND_OPTIONS, precondition
+from vicbench.policies import OptimalStiffness
 
 Vec = tuple[float, float, float]
 Instance = tuple[Vec, Vec, Vec, Vec, float, float]
@@ -318,9 +325,29 @@ def main(argv: list[str] | None = None) -> int:
 
         return run
 
-    exact_us, ex_res = timed(run_exact(insts), args.n * args.repeat)
-    exact_np_us, _ = timed(run_exact(insts_np), args.n * args.repeat)
+    exact_us, ex_res = timed(run_exact(insts_np), args.n * args.repeat)
+    exact_tuple_us, _ = timed(run_exact(insts), args.n * args.repeat)
     k_exact = np.array([r.k for r in ex_res])
+
+    # The OS policy's own decision on the same instances: one control tick per decision, so its dt is 1 ms.
+    env = gym.make("vicbench/TableCleaning-v0", decision_every=1)
+    policy = OptimalStiffness(env, solver="exact")
+    env.close()
+    observations = [
+        {"pos_error": e, "vel": xd, "ref_force": fd, "stiffness_prev": kp, "tank_energy": np.array([t])}
+        for e, xd, fd, kp, t, _dt in insts_np
+    ]
+    act = policy.act
+
+    def run_policy() -> list:
+        out = []
+        for _ in range(args.repeat):
+            out = [act(obs) for obs in observations]
+        return out
+
+    policy_us, policy_k = timed(run_policy, args.n * args.repeat)
+    if not np.array_equal(np.array(policy_k), k_exact):
+        raise SystemExit("the OS policy's action differs from ExactSolver.solve on the same instances")
 
     packed = np.array([[*e, *xd, *fd, *kp, t, dt] for e, xd, fd, kp, t, dt in insts])
     rows_in = list(packed)
@@ -339,7 +366,7 @@ def main(argv: list[str] | None = None) -> int:
     kernel_us, kernel_out = timed(run_kernel_calls, args.n * args.repeat)
     batch_us, batch_out = timed(lambda: exact.solve_many(packed), args.n)
     if not (np.array_equal(kernel_out[:, :3], k_exact) and np.array_equal(batch_out[:, :3], k_exact)):
-        raise SystemExit("compiled exact QP differs from the pure-Python exact solver")
+        raise SystemExit("solve_packed / solve_many differ from ExactSolver.solve (the same kernel)")
     frac = {
         "tank_active": float(np.mean([r.tank_active for r in ex_res])),
         "force_bound_active": float(np.mean([any(b.value.startswith("f_") for b in r.active) for r in ex_res])),
@@ -392,7 +419,7 @@ def main(argv: list[str] | None = None) -> int:
         fastest_factory = {"daqp": direct_daqp, "quadprog": direct_quadprog, "clarabel": direct_clarabel}[
             min(direct, key=direct.__getitem__)
         ]
-        runs = {"exact": run_exact(insts), "kernel": run_kernel_calls, "direct": fastest_factory(problems)}
+        runs = {"exact": run_exact(insts_np), "kernel": run_kernel_calls, "direct": fastest_factory(problems)}
         counts = {"exact": args.n * args.repeat, "kernel": args.n * args.repeat, "direct": args.n}
         best = dict.fromkeys(runs, math.inf)
         for _ in range(5):
@@ -412,8 +439,11 @@ def main(argv: list[str] | None = None) -> int:
     print("timings per instance (instances without a QP count as free for the generic solvers)")
     print()
     print(f"{'solver':40s} {'us/solve':>10s} {'x exact':>9s} {'max|dk| N/m':>12s} {'fails':>6s}")
-    print(f"{'exact (tuples of floats)':40s} {exact_us:10.2f} {1.0:9.1f} {0.0:12.1e} {0:6d}")
-    print(f"{'exact (numpy arrays)':40s} {exact_np_us:10.2f} {exact_np_us / exact_us:9.1f} {0.0:12.1e} {0:6d}")
+    print(f"{'OS policy act(obs)':40s} {policy_us:10.2f} {policy_us / exact_us:9.1f} {0.0:12.1e} {0:6d}")
+    print(f"{'exact (numpy arrays: the policy call)':40s} {exact_us:10.2f} {1.0:9.1f} {0.0:12.1e} {0:6d}")
+    print(
+        f"{'exact (tuples of floats)':40s} {exact_tuple_us:10.2f} {exact_tuple_us / exact_us:9.1f} {0.0:12.1e} {0:6d}"
+    )
     print(
         f"{'exact kernel, one call per instance':40s} {kernel_us:10.2f} {kernel_us / exact_us:9.1f} {0.0:12.1e} {0:6d}"
     )
@@ -427,9 +457,9 @@ def main(argv: list[str] | None = None) -> int:
     fastest_e2e = min(e2e, key=e2e.__getitem__) if e2e else None
     fastest_e2e_us = e2e[fastest_e2e] if fastest_e2e else math.nan
     clarabel_err = next(err for name, _, err, _ in rows if name == "qpsolvers:clarabel")
-    print("'exact' is end to end (validated step inputs -> result object); the qpsolvers and direct rows")
-    print("time only the solver call on prebuilt matrices, except the rows marked end-to-end.")
-    print("'exact kernel' rows: the compiled solve, same instances, bit for bit the same k as 'exact'.")
+    print("'exact' is end to end (validated step inputs -> compiled kernel -> result object), the call the OS")
+    print("policy makes; the qpsolvers and direct rows time only the solver call on prebuilt matrices, except")
+    print("the rows marked end-to-end. 'exact kernel' rows: the compiled solve alone, the same k bit for bit.")
     targets = {
         "exact_under_5us": exact_us < 5.0,
         "50x_clarabel_qpsolvers": clarabel_us / exact_us >= 50.0,
@@ -440,7 +470,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"target {k}: {'met' if ok else 'MISSED'}")
     result = {
         "exact_us": round(exact_us, 3),
-        "exact_numpy_us": round(exact_np_us, 3),
+        "exact_tuples_us": round(exact_tuple_us, 3),
+        "os_policy_act_us": round(policy_us, 3),
         "clarabel_us": round(clarabel_us, 2),
         "ratio_clarabel_over_exact": round(clarabel_us / exact_us, 1),
         "max_abs_k_diff": clarabel_err,

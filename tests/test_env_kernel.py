@@ -13,7 +13,7 @@ import pytest
 from helpers import assert_close
 
 import vicbench
-from vicbench.control.numpy_controller import NumpyImpedanceController
+from vicbench.control.numpy_impedance import NumpyImpedanceController
 from vicbench.control.numpy_observer import NumpyMomentumObserver
 from vicbench.envs.disturbances import HumanStop, TableLift
 from vicbench.optimize import EnergyTank

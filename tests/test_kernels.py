@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -14,13 +15,14 @@ import scipy.linalg
 from helpers import assert_close
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from oracles.python_exact_qp import PythonExactSolver
 from scipy.linalg import lapack
 
 from vicbench.closed_loop import ClosedLoop
 from vicbench.control.damping import double_diagonalization_damping
 from vicbench.control.modes import MotionMode
 from vicbench.control.momentum_observer import MomentumObserver
-from vicbench.control.numpy_controller import NumpyImpedanceController
+from vicbench.control.numpy_impedance import NumpyImpedanceController
 from vicbench.control.numpy_observer import NumpyMomentumObserver
 from vicbench.control.params import ControllerParams
 from vicbench.kernels import exact_qp, jit, linalg
@@ -152,7 +154,7 @@ FIELDS = (
 
 @SETTINGS
 @given(seed=seeds, mode=st.sampled_from(list(MotionMode)), coriolis=st.booleans())
-def test_impedance_kernel_matches_numpy_controller(pairs, seed, mode, coriolis):
+def test_impedance_kernel_matches_its_numpy_twin(pairs, seed, mode, coriolis):
     """Random (q, qd), target, stiffness, secondary-task rest pose and base velocity: every output to 1e-12."""
     loop, oracle = pairs[mode, coriolis]
     kern = loop.controller
@@ -271,22 +273,28 @@ vec3 = st.tuples(*[st.floats(-0.2, 0.2)] * 3)
     kp=st.tuples(*[st.floats(0.0, 1500.0)] * 3),
     t=st.one_of(st.floats(0.0, 2.0), st.floats(0.4, 0.4000001)),
     dt=st.sampled_from([1e-3, 2e-2, 0.5]),
+    damping=st.one_of(st.none(), st.tuples(*[st.floats(-60.0, 60.0)] * 3)),
+    t_max=st.sampled_from([None, 0.9]),
 )
-def test_exact_qp_kernel_is_bit_for_bit_the_exact_solver(e, xd, fd, kp, t, dt):
-    solver = ExactSolver(StiffnessQPParams())
-    x = _packed((e, xd, fd, kp, t, dt))
+def test_exact_qp_kernel_is_bit_for_bit_its_python_oracle(e, xd, fd, kp, t, dt, damping, t_max):
+    """ExactSolver.solve (the compiled kernel, what OS runs) == the same algorithm on Python floats."""
+    params = StiffnessQPParams(T_max=t_max)
+    got = ExactSolver(params).solve(e, xd, fd, kp, t, dt, damping_force=damping)
+    ref = PythonExactSolver(params).solve(e, xd, fd, kp, t, dt, damping_force=damping)
+    assert got == ref  # every field, floats compared exactly
+    assert type(got.k[0]) is float and got.solver == "exact"
     out = np.empty(exact_qp.O_SIZE)
-    solver.solve_packed(x, out)
-    ref = solver.solve(e, xd, fd, kp, t, dt)
-    assert tuple(out[0:3]) == ref.k
-    assert int(out[exact_qp.O_STATUS]) == _CODES[ref.status.value]
-    assert tuple(int(a) for a in out[4:7]) == tuple(_TAGS[a.value] for a in ref.active)
-    assert bool(out[exact_qp.O_TANK_ACTIVE]) == ref.tank_active
-    assert (out[exact_qp.O_ENERGY], out[exact_qp.O_COST], out[exact_qp.O_LAM]) == (
-        ref.energy,
-        ref.cost,
-        ref.tank_multiplier,
-    )
+    ExactSolver(params).solve_packed(_packed((e, xd, fd, kp, t, dt)), out)
+    if damping is None:
+        assert tuple(out[0:3]) == ref.k
+        assert int(out[exact_qp.O_STATUS]) == _CODES[ref.status.value]
+        assert tuple(int(a) for a in out[4:7]) == tuple(_TAGS[a.value] for a in ref.active)
+        assert bool(out[exact_qp.O_TANK_ACTIVE]) == ref.tank_active
+        assert (out[exact_qp.O_ENERGY], out[exact_qp.O_COST], out[exact_qp.O_LAM]) == (
+            ref.energy,
+            ref.cost,
+            ref.tank_multiplier,
+        )
 
 
 def test_exact_qp_batch_covers_every_branch_and_checks_inputs():
@@ -300,8 +308,9 @@ def test_exact_qp_batch_covers_every_branch_and_checks_inputs():
     insts = bench.realistic_instances(3000, 7)
     solver = ExactSolver(StiffnessQPParams(T_max=0.9))
     outs = solver.solve_many(np.array([_packed(i) for i in insts]))
+    oracle = PythonExactSolver(StiffnessQPParams(T_max=0.9))
     for inst, o in zip(insts, outs, strict=True):
-        assert tuple(o[0:3]) == solver.solve(*inst).k
+        assert tuple(o[0:3]) == solver.solve(*inst).k == oracle.solve(*inst).k
     assert outs[:, exact_qp.O_TANK_ACTIVE].sum() > 10  # the tank row binds on some instances
     bad = np.array([_packed(insts[0]), _packed(insts[1])])
     bad[1, 12] = -1.0
@@ -354,3 +363,17 @@ def test_double_diagonalisation_oracle_itself_damps_every_mode():
     double_diagonalization(np.linalg.inv(lam), k, 0.707, d)
     w, v = scipy.linalg.eigh(np.diag(k), lam)
     assert_close(v.T @ d @ v, np.diag(2 * 0.707 * np.sqrt(w)), rtol=1e-9, what="modal damping")
+
+
+def test_every_kernel_declares_its_oracle_and_the_twins_are_named_after_it():
+    from vicbench import kernels
+
+    root = Path(__file__).resolve().parents[1]
+    modules = {p.stem for p in (root / "vicbench" / "kernels").glob("*.py")} - {"__init__", "jit"}
+    assert set(kernels.ORACLES) == modules
+    for kernel, oracles in kernels.ORACLES.items():
+        for oracle in oracles:
+            if "/" in oracle:  # a twin in this repository
+                assert (root / oracle).is_file(), oracle
+                if kernel != "env_tick":  # the whole tick's oracle is the twins of its two parts
+                    assert Path(oracle).stem.endswith(kernel), f"{oracle} is not named as the twin of {kernel}"

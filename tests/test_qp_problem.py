@@ -1,14 +1,14 @@
-"""One QP problem: the step problem is the N = 1 window, and the exact solver's unrolled box logic is axis_box."""
+"""One QP problem: the step problem is the N = 1 window; the exact solver's unrolled box (kernel, oracle) = axis_box."""
 
 from __future__ import annotations
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from oracles.python_exact_qp import _box
 
 from vicbench.kernels import exact_qp
 from vicbench.optimize import StiffnessQPParams, build_horizon_problem, build_step_problem, make_solver
-from vicbench.optimize.exact_solver import _box
 from vicbench.optimize.problem import axis_box
 
 finite = {"allow_nan": False, "allow_infinity": False}

@@ -29,7 +29,7 @@ class ClosedLoop:
         controller_class: type[WholeBodyImpedanceController] = WholeBodyImpedanceController,
     ) -> None:
         """``controller_class``: the compiled controller (default) or its NumPy oracle
-        (:class:`~vicbench.control.numpy_controller.NumpyImpedanceController`)."""
+        (:class:`~vicbench.control.numpy_impedance.NumpyImpedanceController`)."""
         self.plant = MocaPlant(scene)
         controller = controller or ControllerParams(torque_limits=self.plant.params.torque_limits)
         if abs(controller.dt - self.plant.params.timestep) > 1e-12:

@@ -17,6 +17,7 @@ turns tuples, NumPy scalars and non-finite floats into what strict JSON holds;
 from __future__ import annotations
 
 import contextlib
+import copy
 import json
 import math
 import os
@@ -187,15 +188,15 @@ def read_npz(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def read_json(path: Path) -> Any:
-    """Parse the UTF-8 JSON file ``path``; :class:`DataFormatError` if unreadable."""
+def read_json(path: Path, what: str = "") -> Any:
+    """Parse the UTF-8 JSON file ``path``; :class:`DataFormatError` if unreadable (naming ``what`` it should be)."""
     path = Path(path)
     if not path.is_file():
         raise DataFormatError(f"{path}: file not found")
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise DataFormatError(f"{path}: not valid UTF-8 JSON ({exc})") from exc
+        raise DataFormatError(f"{path}: not {f'a readable {what}' if what else 'valid UTF-8 JSON'} ({exc})") from exc
 
 
 def bytes_writer(data: bytes) -> Writer:
@@ -230,6 +231,17 @@ def to_jsonable(value: Any) -> Any:
     if isinstance(value, dict):
         return {k: to_jsonable(v) for k, v in value.items()}
     return value
+
+
+def check_json(where: str, value: Any) -> Any:
+    """A deep copy of ``value`` if it is strict JSON (numbers, strings, lists, mappings), else :class:`ConfigError`."""
+    try:
+        json.dumps(value, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(
+            f"{where}: values must be JSON-compatible (numbers, strings, lists, mappings): {exc}"
+        ) from exc
+    return copy.deepcopy(value)
 
 
 def json_copy(name: str, mapping: Mapping[str, Any]) -> dict[str, Any]:

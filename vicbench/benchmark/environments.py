@@ -1,4 +1,7 @@
-"""Resolving Gymnasium env ids, including ``"module:Namespace/Id-v0"`` and vicbench's own environments."""
+"""Resolving Gymnasium env ids, including ``"module:Namespace/Id-v0"``; vicbench's own are registered on import.
+
+Episodes make their environment here, through ``gym.make``: the benchmark imports no environment module
+(``import vicbench`` registered them; see docs/design.md sec. 7)."""
 
 from __future__ import annotations
 
@@ -10,13 +13,6 @@ import gymnasium as gym
 from vicbench.errors import ConfigError
 
 __all__ = ["make_env", "resolve_env_id"]
-
-
-def _import_vicbench_envs() -> None:
-    try:
-        importlib.import_module("vicbench.envs")
-    except ImportError:
-        pass
 
 
 def resolve_env_id(env_id: str) -> gym.envs.registration.EnvSpec:
@@ -35,8 +31,6 @@ def resolve_env_id(env_id: str) -> gym.envs.registration.EnvSpec:
             ) from exc
     else:
         name = env_id
-    if name not in gym.registry:
-        _import_vicbench_envs()
     if name not in gym.registry:
         ours = sorted(k for k in gym.registry if k.startswith("vicbench"))
         raise ConfigError(

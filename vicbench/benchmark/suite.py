@@ -23,16 +23,16 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vicbench import ENV_IDS
 from vicbench.config_loading import from_mapping, load_yaml, merge_env_kwargs, parsed
+from vicbench.envs.interface import env_ids
 from vicbench.errors import ConfigError
+from vicbench.io_atomic import check_json
 from vicbench.policies.registry import policy_label
 from vicbench.validation import check_count
 
@@ -49,7 +49,7 @@ __all__ = [
     "load_suite",
 ]
 
-DEFAULT_ENV_IDS: dict[str, str] = dict(ENV_IDS)
+DEFAULT_ENV_IDS: dict[str, str] = env_ids()
 """Condition name -> Gymnasium env id; a suite's ``env_ids`` adds or overrides entries."""
 
 START_METHODS: tuple[str, ...] = ("spawn", "forkserver")
@@ -69,17 +69,10 @@ def _json_mapping(where: str, value: Any) -> dict[str, Any]:
         return {}
     if not isinstance(value, Mapping):
         raise ConfigError(f"{where}: expected a mapping, got {type(value).__name__} {value!r}")
-    out = copy.deepcopy(dict(value))
-    for k in out:
+    for k in value:
         if not isinstance(k, str):
             raise ConfigError(f"{where}: keys must be strings, got {k!r}")
-    try:
-        json.dumps(out, allow_nan=False)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(
-            f"{where}: values must be JSON-compatible (numbers, strings, lists, mappings): {exc}"
-        ) from exc
-    return out
+    return check_json(where, dict(value))
 
 
 def check_label(where: str, label: str) -> str:

@@ -17,7 +17,7 @@ One :meth:`WholeBodyImpedanceController.compute` call is one 1 kHz tick:
    Base: ``tau_m`` drives the virtual mass-damper into a velocity command.
 
 Steps 2-5 run as one compiled kernel (:func:`vicbench.kernels.impedance.impedance_tick`);
-:class:`~vicbench.control.numpy_controller.NumpyImpedanceController` is the
+:class:`~vicbench.control.numpy_impedance.NumpyImpedanceController` is the
 same controller in NumPy/LAPACK, kept as the kernel's test oracle.
 """
 

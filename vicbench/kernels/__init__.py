@@ -11,7 +11,23 @@ arrays and compiled once per machine (``@kernel``, :mod:`vicbench.kernels.jit`):
 * :mod:`~vicbench.kernels.tank`: the energy tank update;
 * :mod:`~vicbench.kernels.exact_qp`: the exact N = 1 stiffness QP.
 
-Every kernel has a NumPy (or pure-Python) twin that stays in the package as
-its test oracle; the tests hold the two equal (to 1e-12, bit for bit where
-the arithmetic is the same).
+Every kernel has a test oracle, declared in :data:`ORACLES`: a NumPy (or
+pure-Python) twin named after it (``kernels/impedance.py`` <->
+``control/numpy_impedance.py``), or an outside library; the tests hold the two
+equal (to 1e-12, bit for bit where the arithmetic is the same). These pairs are
+the only places where the same logic is written twice on purpose.
 """
+
+from __future__ import annotations
+
+ORACLES: dict[str, tuple[str, ...]] = {
+    "linalg": ("numpy.linalg", "scipy.linalg.lapack"),
+    "kinematics": ("pinocchio",),
+    "damping": ("vicbench/control/damping.py",),
+    "impedance": ("vicbench/control/numpy_impedance.py",),
+    "observer": ("vicbench/control/numpy_observer.py",),
+    "tank": ("vicbench/optimize/tank.py",),
+    "exact_qp": ("tests/oracles/python_exact_qp.py",),
+    "env_tick": ("vicbench/control/numpy_impedance.py", "vicbench/control/numpy_observer.py"),
+}
+"""Kernel module -> its oracles: twin files of this repository (named after the kernel) or outside libraries."""

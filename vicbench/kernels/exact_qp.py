@@ -1,14 +1,18 @@
-"""The exact N = 1 stiffness QP (eq. 17) with the tank row, compiled.
+"""The exact N = 1 stiffness QP (eq. 17) with the tank row, compiled: what the OS policy runs.
 
-Oracle: :class:`vicbench.optimize.ExactSolver` (same algorithm on Python
-floats; see :mod:`vicbench.optimize.exact_solver` for the derivation): per
-axis a 1-D quadratic on a box, coupled only by the tank row, whose multiplier
-is found exactly by walking the (at most 6) breakpoints of a piecewise-linear
-function. The same operations in the same order, so the two agree to rounding.
+The algorithm (derivation: :mod:`vicbench.optimize.exact_solver`): per axis a
+1-D quadratic on a box, coupled only by the tank row, whose multiplier is found
+exactly by walking the (at most 6) breakpoints of a piecewise-linear function.
+:class:`vicbench.optimize.ExactSolver` is its Python face (input checks,
+result objects). Oracles (tests): ``tests/oracles/python_exact_qp.py``, the
+same operations in the same order on Python floats (held equal bit for bit),
+and the qpsolvers/Clarabel reference with the KKT checks.
 
 Layouts: inputs ``X_*`` (14,), parameters ``P_*`` (18,), outputs ``O_*`` (11,);
-status and active-bound codes as below. :func:`solve_many` runs the solve over
-rows of an (n, 14) array in one call.
+status and active-bound codes as below. :func:`solve_step` takes eq. (16)'s
+damping ``2 zeta sqrt(k_prev) xd``; :func:`solve_step_damped` a given damping
+force ``D xd`` (3,). :func:`solve_many` runs the solve over rows of an (n, 14)
+array in one call.
 """
 
 from __future__ import annotations
@@ -144,12 +148,28 @@ def _clamp(w: float, lo: float, hi: float, lo_tag: float, hi_tag: float) -> tupl
 def solve_step(x: np.ndarray, par: np.ndarray, out: np.ndarray) -> None:
     """Solve one step: inputs ``x`` (``X_*``), parameters ``par`` (``P_*``) -> ``out`` (``O_*``).
 
-    Inputs must be finite with ``k_prev >= 0``, ``T >= 0``, ``dt > 0`` (the Python wrapper checks).
+    The damping term is eq. (16)'s, ``2 zeta sqrt(k_prev) xd``. Inputs must be finite with
+    ``k_prev >= 0``, ``T >= 0``, ``dt > 0`` (the Python wrapper checks).
     """
+    z2 = par[P_Z2]
+    c0 = z2 * math.sqrt(x[X_KPREV]) * x[X_XD]
+    c1 = z2 * math.sqrt(x[X_KPREV + 1]) * x[X_XD + 1]
+    c2 = z2 * math.sqrt(x[X_KPREV + 2]) * x[X_XD + 2]
+    _solve(x, c0, c1, c2, par, out)
+
+
+@kernel
+def solve_step_damped(x: np.ndarray, damping_force: np.ndarray, par: np.ndarray, out: np.ndarray) -> None:
+    """:func:`solve_step` with the damping term given: ``damping_force`` (3,) = ``D xd`` [N] (finite)."""
+    _solve(x, damping_force[0], damping_force[1], damping_force[2], par, out)
+
+
+@kernel
+def _solve(x: np.ndarray, c0: float, c1: float, c2: float, par: np.ndarray, out: np.ndarray) -> None:
+    """The solve, given the damping force ``c`` of the interaction model."""
     e0, e1, e2 = x[X_E], x[X_E + 1], x[X_E + 2]
     v0, v1, v2 = x[X_XD], x[X_XD + 1], x[X_XD + 2]
     f0, f1, f2 = x[X_FD], x[X_FD + 1], x[X_FD + 2]
-    p0, p1, p2 = x[X_KPREV], x[X_KPREV + 1], x[X_KPREV + 2]
     tp = x[X_T]
     h = x[X_DT]
     kn0, kn1, kn2 = par[P_KMIN], par[P_KMIN + 1], par[P_KMIN + 2]
@@ -158,13 +178,6 @@ def solve_step(x: np.ndarray, par: np.ndarray, out: np.ndarray) -> None:
     q0, q1, q2 = par[P_Q], par[P_Q + 1], par[P_Q + 2]
     r0, r1, r2 = par[P_R], par[P_R + 1], par[P_R + 2]
     eps = par[P_EPS]
-    z2 = par[P_Z2]
-    d0 = z2 * math.sqrt(p0)
-    d1 = z2 * math.sqrt(p1)
-    d2 = z2 * math.sqrt(p2)
-    c0 = d0 * v0
-    c1 = d1 * v1
-    c2 = d2 * v2
     sigma = 0.0 if tp >= par[P_TMAX] else 1.0
     t_base = tp + h * sigma * (c0 * v0 + c1 * v1 + c2 * v2)
 

@@ -1,6 +1,6 @@
 """One tick of the weighted whole-body Cartesian impedance law, compiled.
 
-Oracle: :class:`vicbench.control.numpy_controller.NumpyImpedanceController`
+Oracle: :class:`vicbench.control.numpy_impedance.NumpyImpedanceController`
 (today's NumPy/LAPACK tick; the general eq. (4) of
 :mod:`vicbench.control.whole_body` in turn checks that). Same algebra, same
 order, same inputs:

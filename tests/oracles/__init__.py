@@ -1,0 +1,1 @@
+"""Test oracles: independent implementations the compiled kernels are held equal to (``oracles.*``)."""
