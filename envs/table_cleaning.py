@@ -49,6 +49,7 @@ from vicbench.envs.interface import SafetySignal, observation_space
 from vicbench.envs.params import TableCleaningParams, resolve_params
 from vicbench.envs.random_program import RANDOM, draw_program
 from vicbench.envs.reference import Reference, load_reference
+from vicbench.envs.rendering import make_renderer, render_fps
 from vicbench.episode_record import RECORD_FIELDS, EpisodeRecord
 from vicbench.errors import ConfigError
 from vicbench.kernels import env_tick as tick
@@ -143,7 +144,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         wrapping the env in its pygame ``HumanRendering``).
         """
         modes = list(self.RENDER_MODES) if human_render_available() else ["rgb_array"]
-        return {"render_modes": modes, "render_fps": 30}
+        return {"render_modes": modes, "render_fps": render_fps(getattr(self, "control_dt", None))}
 
     def __init__(
         self,
@@ -208,7 +209,6 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._f_max = np.array(qp.F_max, dtype=np.float64)
         self._inv_k_range = 1.0 / np.maximum(self._k_max - self._k_min, 1e-9)
         self.action_space = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
-        self.observation_space = observation_space(p, len(self.reference.windows))
 
         self.loop = ClosedLoop(p.scene, p.controller)
         terms = self.loop.controller.terms
@@ -223,6 +223,13 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             duration = min(duration, p.max_episode_seconds)
         self._max_ticks = max(1, math.ceil(duration / p.dt - 1e-9))
         self._truncating = p.max_episode_seconds is not None and p.max_episode_seconds < traj.t_end + p.end_hold
+        self.observation_space = observation_space(
+            p,
+            len(self.reference.windows),
+            reference_mean=self._ref_mean,
+            reference_force_std=self._ref_std,
+            episode_ticks=self._max_ticks,
+        )
         self._start_q = self._start_configuration()
         end = traj.t_end + p.end_hold  # the whole task (a max_episode_seconds cut is the user's choice)
         for spec in self.disturbance_specs:  # fail now, not at reset, if a spec names a missing phase
@@ -559,7 +566,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self.render_mode == "rgb_array":
             if self._renderer is None:
                 h, w = self._render_size
-                self._renderer = mujoco.Renderer(plant.model, height=h, width=w)
+                self._renderer = make_renderer(plant.model, h, w)
             self._renderer.update_scene(plant.data, camera="overview")
             return self._renderer.render()
         if self._viewer is None:
