@@ -37,7 +37,7 @@ from dm_control.mujoco import wrapper
 from dm_control.rl import control
 from dm_env import specs
 
-from vicbench.envs.interface import env_ids, observation_bounds
+from vicbench.envs.interface import env_ids, observation_keys
 from vicbench.envs.table_cleaning import Decision, TableCleaningEnv
 from vicbench.errors import ConfigError
 
@@ -80,9 +80,9 @@ class TableCleaningTask(control.Task):
         self._decision: Decision | None = None
         self._last: tuple[dict[str, np.ndarray], float, bool, bool] | None = None
         self._observation: dict[str, np.ndarray] = {}
-        bounds = observation_bounds(env.params, len(env.reference.windows))
+        spaces = env.observation_space  # the env's own bounds (observation_bounds), in the declared order
         self._observation_spec = collections.OrderedDict(
-            (key, _array_spec(key, shape, low, high)) for key, (shape, low, high) in bounds.items()
+            (key, _array_spec(key, spaces[key].shape, spaces[key].low, spaces[key].high)) for key in observation_keys()
         )
         space = env.action_space
         self._action_spec = specs.BoundedArray(space.shape, np.float64, space.low, space.high, name="stiffness")

@@ -27,6 +27,7 @@ from vicbench.options import OptionEnum
 __all__ = [
     "CONDITIONS",
     "OBSERVATION",
+    "REFERENCE_COLUMNS",
     "ConditionSpec",
     "ObservationKey",
     "SafetySignal",
@@ -79,7 +80,12 @@ def env_ids() -> dict[str, str]:
 
 Bound = float | str
 """A number, or the name of a quantity known when the env is built: ``"k_min"``, ``"k_max"`` (the QP's
-stiffness bounds, per axis) or ``"last_phase"`` (index of the reference's last phase)."""
+stiffness bounds, per axis), ``"last_phase"`` (index of the reference's last phase), ``"<key>_min"`` /
+``"<key>_max"`` for the reference keys (the smallest / largest value of that quantity, per axis, over the
+reference the env follows: the observation reads that grid, holding its last sample at the end) and
+``"episode_seconds"`` (the longest episode: its ticks times the tick, with ``max_episode_seconds``).
+Physical bounds are declared where they exist; a quantity with none (the robot's state and force
+estimate, the tank, which as an observer may drift) stays infinite."""
 
 
 class ObservationKey(NamedTuple):
@@ -112,10 +118,18 @@ OBSERVATION: tuple[ObservationKey, ...] = (
         20.0,
         "F_ext_hat from the momentum observer (force on the end-effector; +z when pressing on the table)",
     ),
-    ObservationKey("ref_pos", (3,), "m", -INF, INF, 1.0, "GMR reference x_d"),
-    ObservationKey("ref_vel", (3,), "m/s", -INF, INF, 0.1, "GMR reference xd_d"),
-    ObservationKey("ref_force", (3,), "N", -INF, INF, 20.0, "GMR reference F_d"),
-    ObservationKey("ref_force_std", (3,), "N", 0.0, INF, 5.0, "GMR standard deviation of F_d"),
+    ObservationKey("ref_pos", (3,), "m", "ref_pos_min", "ref_pos_max", 1.0, "GMR reference x_d"),
+    ObservationKey("ref_vel", (3,), "m/s", "ref_vel_min", "ref_vel_max", 0.1, "GMR reference xd_d"),
+    ObservationKey("ref_force", (3,), "N", "ref_force_min", "ref_force_max", 20.0, "GMR reference F_d"),
+    ObservationKey(
+        "ref_force_std",
+        (3,),
+        "N",
+        "ref_force_std_min",
+        "ref_force_std_max",
+        5.0,
+        "GMR standard deviation of F_d",
+    ),
     ObservationKey("stiffness_prev", (3,), "N/m", "k_min", "k_max", 1000.0, "k applied at the last tick"),
     ObservationKey(
         "damping_prev",
@@ -136,7 +150,7 @@ OBSERVATION: tuple[ObservationKey, ...] = (
         5.0,
         "the paper's energy tank, run as an observer of whatever stiffness is applied",
     ),
-    ObservationKey("time", (1,), "s", 0.0, INF, 60.0, "time since reset"),
+    ObservationKey("time", (1,), "s", 0.0, "episode_seconds", 60.0, "time since reset"),
     ObservationKey(
         "phase",
         (1,),
@@ -178,25 +192,65 @@ def _bound(value: Bound, shape: tuple[int, ...], known: dict[str, np.ndarray]) -
     return np.full(shape, float(value), dtype=np.float64)
 
 
-def observation_bounds(params: Any, n_phases: int) -> dict[str, tuple[tuple[int, ...], np.ndarray, np.ndarray]]:
-    """Key -> (shape, low, high) for an env with ``params`` (a ``TableCleaningParams``) and ``n_phases`` phases."""
-    known = {
+REFERENCE_COLUMNS: dict[str, slice] = {
+    "ref_pos": slice(0, 3),
+    "ref_vel": slice(3, 6),
+    "ref_force": slice(6, 9),
+}
+"""Reference observation key -> its columns of the reference grid ``[x_d, xd_d, F_d]``."""
+
+
+def observation_bounds(
+    params: Any,
+    n_phases: int,
+    *,
+    reference_mean: np.ndarray | None = None,
+    reference_force_std: np.ndarray | None = None,
+    episode_ticks: int | None = None,
+) -> dict[str, tuple[tuple[int, ...], np.ndarray, np.ndarray]]:
+    """Key -> (shape, low, high) for an env with ``params`` (a ``TableCleaningParams``) and ``n_phases`` phases.
+
+    ``reference_mean`` ``(N, 9)`` and ``reference_force_std`` ``(N, 3)``: the grid the env follows, which
+    bounds the reference keys; ``episode_ticks``: the longest episode, which bounds ``time``. Not given:
+    those bounds are infinite (``ref_force_std`` from 0).
+    """
+    known: dict[str, np.ndarray] = {
         "k_min": np.array(params.qp.k_min, dtype=np.float64),
         "k_max": np.array(params.qp.k_max, dtype=np.float64),
         "last_phase": np.array(float(n_phases - 1)),
+        "episode_seconds": np.array(INF if episode_ticks is None else episode_ticks * float(params.dt)),
     }
+    columns = {
+        key: None if reference_mean is None else reference_mean[:, cols] for key, cols in REFERENCE_COLUMNS.items()
+    }
+    columns["ref_force_std"] = reference_force_std
+    for key, values in columns.items():
+        floor = 0.0 if key == "ref_force_std" else -INF
+        known[f"{key}_min"] = np.full(3, floor) if values is None else np.min(values, axis=0).astype(np.float64)
+        known[f"{key}_max"] = np.full(3, INF) if values is None else np.max(values, axis=0).astype(np.float64)
     return {o.name: (o.shape, _bound(o.low, o.shape, known), _bound(o.high, o.shape, known)) for o in OBSERVATION}
 
 
-def observation_space(params: Any, n_phases: int) -> Any:
+def observation_space(
+    params: Any,
+    n_phases: int,
+    *,
+    reference_mean: np.ndarray | None = None,
+    reference_force_std: np.ndarray | None = None,
+    episode_ticks: int | None = None,
+) -> Any:
     """The Gymnasium ``Dict`` space of :func:`observation_bounds`."""
     from gymnasium import spaces
 
+    bounds = observation_bounds(
+        params,
+        n_phases,
+        reference_mean=reference_mean,
+        reference_force_std=reference_force_std,
+        episode_ticks=episode_ticks,
+    )
     return spaces.Dict(
-        {
-            name: spaces.Box(low, high, shape=shape, dtype=np.float64)
-            for name, (shape, low, high) in observation_bounds(params, n_phases).items()
-        }
+        {name: spaces.Box(low, high, shape=shape, dtype=np.float64) for name, (shape, low, high) in bounds.items()}
     )
 
 

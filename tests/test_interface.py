@@ -55,8 +55,22 @@ def test_conditions_drive_the_registered_ids_everywhere() -> None:
 def test_the_observation_is_the_declared_one_over_an_episode() -> None:
     env = gym.make(vicbench.ENV_IDS["disturbed"], max_episode_seconds=0.2, decision_every=10)
     params = env.unwrapped.params
-    bounds = observation_bounds(params, len(env.unwrapped.reference.windows))
+    reference = env.unwrapped.reference
+    bounds = observation_bounds(
+        params,
+        len(reference.windows),
+        reference_mean=reference.trajectory.mean,
+        reference_force_std=reference.force_std,
+        episode_ticks=200,  # max_episode_seconds = 0.2 s of 1 ms ticks
+    )
     space = env.observation_space
+    # physical bounds where they exist: the reference grid the env reads, the episode's length
+    np.testing.assert_array_equal(space["ref_force"].high, reference.trajectory.f_d.max(axis=0))
+    np.testing.assert_array_equal(space["ref_pos"].low, reference.trajectory.x_d.min(axis=0))
+    np.testing.assert_array_equal(space["ref_force_std"].low, reference.force_std.min(axis=0))
+    assert space["time"].high[0] == pytest.approx(0.2, abs=1e-12)
+    for key in ("ref_pos", "ref_vel", "ref_force", "ref_force_std", "time"):
+        assert np.all(np.isfinite(space[key].low)) and np.all(np.isfinite(space[key].high)), key
     for name, (shape, low, high) in bounds.items():
         np.testing.assert_array_equal(space[name].low, low)
         np.testing.assert_array_equal(space[name].high, high)

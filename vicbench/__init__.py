@@ -74,16 +74,9 @@ def __dir__() -> list[str]:
 
 
 def _register_envs() -> None:
-    import gymnasium as gym
+    from vicbench.envs.registration import register_envs
 
-    for condition, env_id in ENV_IDS.items():
-        if env_id not in gym.registry:
-            gym.register(
-                id=env_id,
-                entry_point="vicbench.envs.table_cleaning:TableCleaningEnv",
-                kwargs={"condition": condition},
-                disable_env_checker=True,
-            )
+    register_envs()
 
 
 _register_envs()
