@@ -3,8 +3,9 @@
 A policy name resolves, in this order, to a factory ``factory(env, **params)``:
 
 1. a built-in: ``"LS"``, ``"HS"``, ``"OS"``, ``"constant"``, ``"SB3"``, ``"RL"`` (:data:`BUILTIN_POLICIES`);
-2. an import path ``"pkg.mod:Attr"`` (``Attr`` may be dotted) or a file path
-   ``"path/to/file.py:Attr"``;
+2. an import path ``"pkg.mod:Attr"`` (``Attr`` may be dotted), found from the working directory first
+   as ``python -m`` would (the working directory is put first on ``sys.path`` when it is not on it), or a
+   file path ``"path/to/file.py:Attr"``;
 3. an entry point named so in the group :data:`ENTRY_POINT_GROUP`
    (``vicbench.policies``) of an installed distribution, e.g. in its
    ``pyproject.toml``::
@@ -22,6 +23,7 @@ import hashlib
 import importlib
 import importlib.metadata
 import importlib.util
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -52,7 +54,7 @@ SB3_PICKLE_WARNING: str = (
     "a stable-baselines3 model file is a zip of pickles: loading it runs code stored in the file, "
     "so load only model files you trust"
 )
-"""Said in every error of the ``SB3`` policy (and in the README)."""
+"""Said in every error of the ``SB3`` policy (and in docs/policies.md)."""
 
 
 def _sb3_policy(env: Any, **params: Any) -> StiffnessPolicy:
@@ -143,10 +145,24 @@ def _load_module(name: str, module: str) -> Any:
             del sys.modules[mod_name]
             raise ConfigError(f"policy {name!r}: importing {str(path)!r} failed ({type(exc).__name__}: {exc})") from exc
         return mod
+    _working_directory_on_path()
     try:
         return importlib.import_module(module)
     except Exception as exc:
         raise ConfigError(f"policy {name!r}: cannot import module {module!r} ({type(exc).__name__}: {exc})") from exc
+
+
+def _working_directory_on_path() -> None:
+    """Put the working directory first on ``sys.path`` unless it is on it already, as ``python -m`` does.
+
+    A console script (``vicbench``) starts with its ``bin`` folder on the path, not the working directory,
+    so ``mypkg.mod:Cls`` next to the user would not import. Worker processes and local Ray workers start
+    with the driver's ``sys.path``, so they find the module too.
+    """
+    cwd = os.getcwd()
+    if not any(os.path.realpath(p or cwd) == os.path.realpath(cwd) for p in sys.path):
+        sys.path.insert(0, cwd)
+        importlib.invalidate_caches()
 
 
 def _from_import_path(name: str) -> PolicyFactory:
