@@ -100,7 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="map a condition to an env id, repeatable",
     )
     run.add_argument(
-        "--sweep", type=Path, metavar="SWEEP.yaml", help="run a sweep file (grids and random draws) instead of a suite"
+        "--sweep",
+        metavar="NAME|SWEEP.yaml",
+        help="run a built-in sweep by name (see `vicbench list`) or a sweep file (grids and random draws)",
     )
     run.add_argument(
         "--extend",
@@ -135,7 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_train_parser(sub)
 
-    lst = sub.add_parser("list", help="list policies, suites, conditions and metrics")
+    lst = sub.add_parser("list", help="list policies, suites, sweeps, conditions and metrics")
     lst.set_defaults(func=_cmd_list)
     return parser
 
@@ -399,11 +401,17 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _cmd_list(args: argparse.Namespace) -> int:
     from vicbench.benchmark import DEFAULT_ENV_IDS, builtin_suites
+    from vicbench.benchmark.suite import builtin_sweeps
     from vicbench.metrics import METRICS
     from vicbench.policies import available_policies
 
-    print("policies:   " + ", ".join(available_policies()) + "  (or pkg.module:ClassName; NAME+shield: shielded)")
-    print("suites:     " + ", ".join(builtin_suites()))
+    print(
+        "policies:   "
+        + ", ".join(available_policies())
+        + "  (or pkg.module:ClassName, path/to/file.py:ClassName; NAME+shield: shielded)"
+    )
+    print("suites:     " + ", ".join(builtin_suites()) + "  (vicbench run --suite NAME, or a YAML file)")
+    print("sweeps:     " + ", ".join(builtin_sweeps()) + "  (vicbench run --sweep NAME, or a YAML file)")
     print("conditions: " + ", ".join(f"{c} -> {e}" for c, e in DEFAULT_ENV_IDS.items()))
     print("metrics:    " + ", ".join(f"{m.name} [{m.unit}]" for m in METRICS))
     return 0

@@ -40,15 +40,19 @@ class SweepProgress:
             self._refresh()
 
     def episode_done(self, ok: bool) -> None:
-        """One more episode finished (``ok`` false counts it as failed)."""
+        """One more episode finished (``ok`` false counts it as failed); it no longer counts as running."""
         if not ok:
             self.failed += 1
+        self.running = max(0, self.running - 1)
         if self._bar is not None:
             self._bar.update(1)
         self._refresh()
 
     def close(self) -> None:
-        """Close the bar."""
+        """Close the bar (nothing runs any more: the last state it shows says so)."""
+        if self.running:
+            self.running = 0
+            self._refresh()
         if self._bar is not None:
             self._bar.close()
 

@@ -20,7 +20,7 @@ import pandas as pd
 from vicbench.benchmark.episode_task import suite_tasks
 from vicbench.benchmark.figures import episode_figure, summary_figure
 from vicbench.benchmark.store import StoredEpisode, check_episode_key, episode_state, stored_episodes
-from vicbench.benchmark.suite import SuiteConfig
+from vicbench.benchmark.suite import SuiteConfig, changed_from_builtin
 from vicbench.benchmark.tables import episodes_frame, summary_frame, summary_markdown, windows_frame
 from vicbench.errors import ConfigError, DataFormatError
 from vicbench.io_atomic import atomic_write_bytes, atomic_write_text
@@ -138,6 +138,14 @@ def _collect(run_dir: Path, suite: SuiteConfig | None) -> tuple[list[StoredEpiso
     return found, missing, damaged
 
 
+def _title(suite: SuiteConfig | None) -> str:
+    """``Benchmark summary: default``, or ``... default (changed: policies, seeds)`` after command-line overrides."""
+    if suite is None:
+        return "Benchmark summary"
+    changed = changed_from_builtin(suite)
+    return f"Benchmark summary: {suite.name}" + (f" (changed: {', '.join(changed)})" if changed else "")
+
+
 def write_report(run_dir: str | Path, *, suite: SuiteConfig | None = None, figures: bool | None = None) -> Report:
     """Write ``episodes.csv``, ``summary.csv``, ``summary.md``, ``windows.csv``, ``figures/*.png`` from ``episodes/``.
 
@@ -162,7 +170,7 @@ def write_report(run_dir: str | Path, *, suite: SuiteConfig | None = None, figur
     policies = [p.label for p in suite.policies] if suite else None
     conditions = list(suite.conditions) if suite else None
     summary = summary_frame(episodes, policies=policies, conditions=conditions)
-    title = f"Benchmark summary: {suite.name}" if suite else "Benchmark summary"
+    title = _title(suite)
     markdown = summary_markdown(summary, title=title, episodes=episodes)
     if missing:
         markdown += "\n## Missing episodes\n\n" + "\n".join(f"- {k}" for k in missing) + "\n"

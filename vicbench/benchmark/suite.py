@@ -317,6 +317,34 @@ def builtin_suites() -> dict[str, Path]:
     return {p.stem: p for p in sorted(root.glob("*.yaml"))}
 
 
+def builtin_sweeps() -> dict[str, Path]:
+    """Sweeps shipped with the package (``vicbench/configs/sweeps/*.yaml``), by name."""
+    from importlib.resources import files
+
+    root = Path(str(files("vicbench.configs"))) / "sweeps"
+    return {p.stem: p for p in sorted(root.glob("*.yaml"))}
+
+
+def is_bare_name(path_or_name: str | Path) -> bool:
+    """A name (no suffix, no folder): ``"default"``, not ``"./default"`` or ``"x.yaml"``."""
+    text = str(path_or_name)
+    return isinstance(path_or_name, str) and Path(text).suffix == "" and "/" not in text and "\\" not in text
+
+
+def changed_from_builtin(suite: SuiteConfig) -> list[str]:
+    """Fields (other than the result-neutral ones) in which ``suite`` differs from the built-in suite of its name.
+
+    Empty when there is no built-in of that name. ``vicbench run --seeds 1`` runs the ``default`` suite with
+    one field changed; the report's title says so.
+    """
+    path = builtin_suites().get(suite.name)
+    if path is None:
+        return []
+    builtin = load_suite(path).to_dict()
+    neutral = {"workers", "start_method", "figures", "description"}
+    return [k for k, v in suite.to_dict().items() if k not in neutral and builtin.get(k) != v]
+
+
 def builtin_suite_path(name: str) -> Path:
     """Path of the shipped suite ``name``."""
     suites = builtin_suites()

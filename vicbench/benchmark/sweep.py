@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from vicbench.benchmark.suite import SuiteConfig, load_suite
+from vicbench.benchmark.suite import SuiteConfig, builtin_sweeps, is_bare_name, load_suite
 from vicbench.errors import ConfigError
 
 __all__ = [
@@ -521,11 +521,22 @@ def _figure(value: Any, sweep: SweepConfig) -> SweepFigure | None:
     return SweepFigure(str(value["metric"]), str(value["param"]))
 
 
-def load_sweep(path: str | Path) -> SweepConfig:
-    """Load and validate a sweep YAML file."""
-    path = Path(path)
+def load_sweep(path_or_name: str | Path) -> SweepConfig:
+    """Load and validate a sweep: a built-in name (``"os_weights"``, see ``vicbench list``) or a YAML file.
+
+    As for suites, a bare name (no suffix, no ``/``) is a built-in first (``./os_weights`` means the file).
+    """
+    builtins = builtin_sweeps()
+    path = Path(path_or_name)
+    if is_bare_name(path_or_name) and (str(path_or_name) in builtins or not path.exists()):
+        if str(path_or_name) not in builtins:
+            raise ConfigError(
+                f"sweep: no built-in sweep {str(path_or_name)!r} and no such file; "
+                f"built-ins: {', '.join(builtins) or '(none)'}"
+            )
+        path = builtins[str(path_or_name)]
     if not path.is_file():
-        raise ConfigError(f"sweep: file {str(path)!r} not found")
+        raise ConfigError(f"sweep: file {str(path)!r} not found (built-ins: {', '.join(builtins) or '(none)'})")
     try:
         values = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:

@@ -89,12 +89,24 @@ def sweep_summary(frame: pd.DataFrame, params: list[str]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _value_text(value: Any) -> str:
+    """A swept value for the table: floats to 6 significant digits (a random draw is 694.851, not 694.8506360015479).
+
+    ``-`` where the parameter does not apply (LS in a sweep of OS's Q).
+    """
+    if value is None or (isinstance(value, float | np.floating) and not np.isfinite(value)):
+        return "-"
+    if isinstance(value, float | np.floating):
+        return f"{float(value):.6g}"
+    return str(value)
+
+
 def _markdown(summary: pd.DataFrame, params: list[str], title: str) -> str:
     metrics = [m for m in SUMMARY_MD_METRICS if f"{m}_mean" in summary.columns]
     head = ["policy", "condition", *params, "ok", *metrics]
     lines = [f"# {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for _, r in summary.iterrows():
-        cells = [str(r["base_policy"]), str(r["base_condition"]), *(str(r[p]) for p in params)]
+        cells = [str(r["base_policy"]), str(r["base_condition"]), *(_value_text(r[p]) for p in params)]
         cells.append(f"{int(r['ok'])}/{int(r['episodes'])}")
         for m in metrics:
             mean, std = r[f"{m}_mean"], r[f"{m}_std"]

@@ -20,9 +20,9 @@ that the QP of eq. (17) made, along z:
    ``k_min`` along the segment (the row is linear in ``k`` and ``k_min`` always satisfies it while the
    tank is above its floor), so the tank constraint holds exactly as for the paper's OS.
 
-Measured on the paper's 2.1 Hz shake with the default sponge (``experiments/impact_study.py``): the
-preload removes the contact losses (8 -> 0) and the cap lowers the peak force (125 N -> 86 N), but the
-peak stays above F_max: see ``experiments/REPORT.md``.
+What the preload and the cap do on the paper's 2.1 Hz shake (contact losses, peak force against F_max)
+is measured by ``experiments/impact_study.py`` and reported in ``experiments/REPORT.md`` ("The 2.1 Hz
+shake" and "Extension: impact-aware OS"); the numbers live there, not here, so they cannot go stale.
 """
 
 from __future__ import annotations
