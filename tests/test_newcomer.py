@@ -12,13 +12,13 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from test_benchmark_fake_env import FakeCleaningEnv
+from fakes.cleaning_env import FakeCleaningEnv
 
 import vicbench
 from vicbench.benchmark.progress import SweepProgress
 from vicbench.benchmark.suite import builtin_sweeps, changed_from_builtin, load_suite
-from vicbench.benchmark.sweep import load_sweep
-from vicbench.benchmark.sweep_report import _value_text
+from vicbench.benchmark.sweep.config import load_sweep
+from vicbench.benchmark.sweep.report import _value_text
 from vicbench.envs import rendering
 from vicbench.envs.registration import default_episode_steps
 from vicbench.errors import ConfigError

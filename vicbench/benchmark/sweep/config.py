@@ -53,6 +53,7 @@ import numpy as np
 import yaml
 
 from vicbench.benchmark.suite import SuiteConfig, builtin_sweeps, is_bare_name, load_suite
+from vicbench.config_loading import from_mapping
 from vicbench.errors import ConfigError
 
 __all__ = [
@@ -361,7 +362,7 @@ class SweepConfig:
         suite_values = load_suite(base).to_dict() if base else {}
         suite_values.update({k: v for k, v in values.items() if k in suite_fields})
         suite_values.setdefault("figures", False)
-        suite = SuiteConfig.from_dict(suite_values, source="suite")
+        suite = from_mapping(SuiteConfig, suite_values, source="suite")
         grid = _grid_axes(values.get("grid"))
         random_axes, draws, seed = _random_axes(values.get("random"))
         keys = [a.key for a in grid]
@@ -447,7 +448,7 @@ def _where(axis: Axis) -> str:
 
 def _check_axes(sweep: SweepConfig) -> None:
     """Targets exist and every value builds a valid config (checked one axis at a time over the base)."""
-    from vicbench.config_loading import override
+    from vicbench.config_loading import merge_params, override
     from vicbench.envs.disturbances import disturbance_from_mapping
     from vicbench.envs.params import TableCleaningParams
     from vicbench.optimize import StiffnessQPParams
@@ -482,14 +483,11 @@ def _check_axes(sweep: SweepConfig) -> None:
             _env_field_check(where, axis.name)
             for cond in sweep.suite.conditions:
                 base = sweep.suite.kwargs_for(cond).get("params")
-                if base is not None and not isinstance(base, Mapping):
-                    raise ConfigError(
-                        f"{where}: env.* parameters need the condition {cond!r}'s params to be a mapping of "
-                        f"overrides, got {base!r}"
-                    )
                 for v in _axis_values(axis):
                     try:
-                        override(TableCleaningParams(), {**dict(base or {}), axis.name: v})
+                        merged = merge_params(base, {axis.name: v})
+                        if not isinstance(merged, TableCleaningParams):
+                            override(TableCleaningParams(), merged)
                     except (ConfigError, TypeError, ValueError) as exc:
                         raise ConfigError(f"{where} = {v!r}: {exc}") from None
         elif axis.target == "disturbance":
