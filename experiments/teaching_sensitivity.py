@@ -10,12 +10,13 @@ sensitivity instead of an arbitrary tolerance on the GMM's parameters:
 * **demo noise**: every recorded signal of every demonstration (not its clock ``t``) multiplied by
   ``1 + 1e-12 u`` (u standard normal, seeded), then the usual ``learn`` (alignment, fit), ``--draws`` times;
 * **threads**: the same demonstrations fitted with BLAS pinned to 2 threads instead of 1
-  (``GMMFitConfig.n_threads``), and with the K candidates fitted serially (``workers=1``);
+  (``GMMFitConfig.n_threads``);
 * **shipped**: the fresh fit against the shipped model (``vicbench/data/reference_default.npz``).
 
 Usage::
 
-    python experiments/teaching_sensitivity.py --out runs/teaching_sensitivity [--demos DIR] [--draws 4]
+    python experiments/teaching_sensitivity.py --out runs/teaching_sensitivity [--demos DIR] [--draws 4] \
+        [--rel 1e-12 1e-9] [--search]
 
 Writes ``sensitivity.json`` into ``--out`` and ends with a ``RESULT {json}`` line. Numbers are the
 largest absolute differences over the grid, per quantity (m, m/s, N, N, s).
@@ -84,7 +85,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--demos", type=Path, help="demonstrations to use (default: run `teach` with seeds 0-2)")
     parser.add_argument("--draws", type=int, default=4, help="demo-noise draws")
-    parser.add_argument("--rel", type=float, default=1e-12, help="relative size of the demo noise")
+    parser.add_argument("--rel", type=float, nargs="+", default=[1e-12], help="relative sizes of the demo noise")
+    parser.add_argument(
+        "--search",
+        action="store_true",
+        help="refit with the K search for every row (default: the noise rows keep the baseline's K, which the"
+        " search picks again unless the BIC ranking of two K flips; that is ~30x cheaper)",
+    )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -96,28 +103,37 @@ def main(argv: list[str] | None = None) -> int:
         teach(demos_dir, 3, 0, overwrite=True)
     demos = [load_demo(p) for p in demo_paths(demos_dir)]
 
+    def report(name: str, row: dict[str, float]) -> None:
+        rows[name] = row
+        print(f"{name:24s} " + "  ".join(f"{q} {row[q]:.3g}" for q in QUANTITIES), flush=True)
+
+    rows: dict[str, dict[str, float]] = {}
     base_model = fit_reference(demos).model
     base = reference_of(base_model)
     shipped_model = load_model(default_reference_path())
-    rows: dict[str, dict[str, float]] = {"shipped": difference(base, reference_of(shipped_model))}
-    rows["shipped"]["means_rel"] = float(
+    row = difference(base, reference_of(shipped_model))
+    row["means_rel"] = float(
         np.max(np.abs(base_model.means - shipped_model.means) / np.maximum(np.abs(shipped_model.means), 1e-12))
     )
-    rows["shipped"]["k_equal"] = float(base_model.n_components == shipped_model.n_components)
-    for i in range(args.draws):
-        rng = np.random.default_rng(i)
-        model = fit_reference([perturbed(d, rng, args.rel) for d in demos]).model
-        rows[f"demo_noise_{i}"] = difference(base, reference_of(model))
-        rows[f"demo_noise_{i}"]["k_equal"] = float(model.n_components == base_model.n_components)
-    model = fit_reference(demos, GMMFitConfig(n_threads=2)).model
-    rows["threads_2"] = difference(base, reference_of(model))
-    model = fit_reference(demos, workers=1).model
-    rows["serial_k_search"] = difference(base, reference_of(model))
+    row["k_equal"] = float(base_model.n_components == shipped_model.n_components)
+    report("shipped", row)
+    fixed = GMMFitConfig() if args.search else GMMFitConfig(n_components=base_model.n_components)
+    for rel in args.rel:
+        for i in range(args.draws):
+            rng = np.random.default_rng(i)
+            model = fit_reference([perturbed(d, rng, rel) for d in demos], fixed).model
+            row = difference(base, reference_of(model))
+            row["k_equal"] = float(model.n_components == base_model.n_components)
+            report(f"demo_noise_{rel:g}_{i}", row)
+    threads = dataclasses.replace(fixed, n_threads=2)
+    report("threads_2", difference(base, reference_of(fit_reference(demos, threads).model)))
 
     noise = [r for name, r in rows.items() if name.startswith("demo_noise") or name.startswith("threads")]
     largest = {q: max(r[q] for r in noise) for q in QUANTITIES}
     result = {
         "rel": args.rel,
+        "k_search_for_noise_rows": bool(args.search),
+        "k": base_model.n_components,
         "draws": args.draws,
         "units": UNITS,
         "rows": rows,
@@ -126,8 +142,6 @@ def main(argv: list[str] | None = None) -> int:
         "wall_s": time.perf_counter() - start,
     }
     (args.out / "sensitivity.json").write_text(json.dumps(result, indent=2) + "\n")
-    for name, r in rows.items():
-        print(f"{name:18s} " + "  ".join(f"{q} {r[q]:.3g}" for q in QUANTITIES))
     print("RESULT " + json.dumps({"largest_under_noise": largest, "shipped_vs_fresh": result["shipped_vs_fresh"]}))
     return 0
 

@@ -170,7 +170,7 @@ def test_every_shell_command_is_exercised() -> None:
 def test_the_scan_finds_python_blocks_and_files() -> None:
     scripts = [code for _, _, code in _blocks("python") if not FILE_HEADER.match(code)]
     assert len(scripts) >= 4
-    assert "mypkg/mod.py" in _files_of(ROOT / "docs" / "policies.md")
+    assert "mypkg/mod.py" in _files_of(ROOT / "docs/policies.md")
     assert _commands().count("vicbench list") == 1
 
 
@@ -240,7 +240,7 @@ def test_the_teaser_figure(workdir: Path, tmp_path: Path) -> None:
 
 def test_a_plug_in_from_cwd(tmp_path: Path) -> None:
     """Both plug-in forms, from the folder holding ``mypkg/`` (the module form finds it as ``python -m`` would)."""
-    for rel, content in _files_of(ROOT / "docs" / "policies.md").items():
+    for rel, content in _files_of(ROOT / "docs/policies.md").items():
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text(content)
     module_form = "vicbench run --policies LS,HS,OS,mypkg.mod:MyPolicy"

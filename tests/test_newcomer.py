@@ -15,7 +15,7 @@ import pytest
 from fakes.cleaning_env import FakeCleaningEnv
 
 import vicbench
-from vicbench.benchmark.progress import SweepProgress
+from vicbench.benchmark.progress import EpisodeProgress
 from vicbench.benchmark.suite import builtin_sweeps, changed_from_builtin, load_suite
 from vicbench.benchmark.sweep.config import load_sweep
 from vicbench.benchmark.sweep.report import _value_text
@@ -256,7 +256,7 @@ def test_the_title_names_what_the_command_line_changed() -> None:
 
 
 def test_the_bar_shows_nothing_running_at_the_end() -> None:
-    bar = SweepProgress(2, enabled=False)
+    bar = EpisodeProgress(2, enabled=False)
     bar.set_running(2)
     bar.episode_done(True)
     assert bar.running == 1
