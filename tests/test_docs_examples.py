@@ -142,6 +142,9 @@ COMMANDS: dict[str, Exercise] = {
     "python experiments/plot_reference.py --demos demos --model model.npz --out reference.png": Exercise(
         "elsewhere", note="test_teach_learn_and_plot_the_reference"
     ),
+    "python experiments/teaching_sensitivity.py --out runs/teaching_sensitivity --draws 4 --rel 1e-12 1e-9": Exercise(
+        "elsewhere", note="test_teach_learn_and_plot_the_reference (one demonstration, one draw)"
+    ),
     (
         "vicbench train --algo sac --condition random --steps 30000 --seed 0 --envs 2 --out runs/rl_ship "
         "--eval-every 6000 --eval-episodes 1 --eval-conditions nominal,disturbed --checkpoint-every 3000"
@@ -267,11 +270,18 @@ def test_the_entry_point_block_is_valid_toml() -> None:
 
 @pytest.mark.slow
 def test_teach_learn_and_plot_the_reference(tmp_path: Path) -> None:
-    """The three commands with one demonstration and a fixed K = 4 (three demonstrations and the K search: 2-3 min)."""
+    """The teaching commands with one demonstration and a fixed K = 4 (three and the K search: minutes)."""
     _run([*_argv("vicbench teach --out demos"), "--demos", "1"], tmp_path)
     _run([*_argv("vicbench learn demos --out model.npz"), "--n-components", "4"], tmp_path)
     _run(_argv("python experiments/plot_reference.py --demos demos --model model.npz --out reference.png"), tmp_path)
     assert (tmp_path / "reference.png").stat().st_size > 1000
+    sensitivity = (
+        "python experiments/teaching_sensitivity.py --out runs/teaching_sensitivity --draws 4 --rel 1e-12 1e-9"
+    )
+    argv = _argv(sensitivity)
+    argv[argv.index("--draws") + 1] = "1"
+    proc = _run([*argv, "--demos", "demos"], tmp_path)
+    assert proc.stdout.splitlines()[-1].startswith("RESULT {")
 
 
 @pytest.mark.slow

@@ -148,16 +148,45 @@ def test_demonstrations_vary_like_a_persons():
     assert abs(pa - pb) > 0.2  # a different pressing force
 
 
+# What the regenerated model must reproduce is the reference it produces, not its parameters: on another CPU
+# (BLAS kernels, thread counts) the demonstrations and the fit differ in their last bits, and EM turns
+# those into relative differences of up to ~1e-5 in the GMM's parameters (issue 19) that cancel in GMR.
+# The bound comes from the fit's measured sensitivity (experiments/teaching_sensitivity.py, --draws 4
+# --rel 1e-12 1e-9, docs/benchmark.md "What is reproducible"): the reference moves linearly with a
+# relative perturbation r of every demonstration signal, by at most S r with S = 54 m (x_d), 66 m/s
+# (xd_d), 1.9e4 N (F_d) and 1.6e4 N (its std) over 4 draws at each size (the same S at 1e-12 and 1e-9).
+# A fresh regeneration on the machine that measured it moves it as r ~ 4e-12 would. The bound allows
+# r = 1e-9 (a floating-point difference of the 60 s closed-loop simulations 250 times that one, 10^7
+# times double precision):
+REFERENCE_BOUND = {"x_d": 5.4e-8, "xd_d": 6.6e-8, "f_d": 1.9e-5, "f_std": 1.6e-5}
+"""Largest difference allowed between the regenerated and the shipped reference on the 1 kHz grid (m, m/s, N, N)."""
+
+
 @pytest.mark.slow
-def test_regeneration_reproduces_the_shipped_model(tmp_path):
-    """``vicbench teach`` + ``vicbench learn`` with the default seeds give the model that ships."""
+def test_regeneration_reproduces_the_shipped_reference(tmp_path):
+    """``vicbench teach`` + ``vicbench learn`` with the default seeds give the reference that ships."""
+    from vicbench.envs.params import TableCleaningParams
+    from vicbench.envs.reference import phase_windows
+    from vicbench.learning import ReferenceTrajectory
+
     teach(tmp_path / "demos", 3, 0)
     result = learn_from_directory(tmp_path / "demos", tmp_path / "model.npz")
     shipped = load_model(default_reference_path())
-    assert result.model.n_components == shipped.n_components
-    np.testing.assert_allclose(result.model.priors, shipped.priors, rtol=1e-7, atol=1e-12)
-    np.testing.assert_allclose(result.model.means, shipped.means, rtol=1e-7, atol=1e-9)
-    np.testing.assert_allclose(result.model.covariances, shipped.covariances, rtol=1e-6, atol=1e-12)
+    fresh_ref = ReferenceTrajectory.from_model(result.model, rate_hz=1000.0, t_start=0.0)
+    shipped_ref = ReferenceTrajectory.from_model(shipped, rate_hz=1000.0, t_start=0.0)
+    assert fresh_ref.n_samples == shipped_ref.n_samples, "the same task length on the 1 kHz grid"
+    for name, fresh, ship in (
+        ("x_d", fresh_ref.x_d, shipped_ref.x_d),
+        ("xd_d", fresh_ref.xd_d, shipped_ref.xd_d),
+        ("f_d", fresh_ref.f_d, shipped_ref.f_d),
+        ("f_std", fresh_ref.std[:, 6:9], shipped_ref.std[:, 6:9]),
+    ):
+        worst = float(np.max(np.abs(fresh - ship)))
+        assert worst <= REFERENCE_BOUND[name], f"{name}: the regenerated reference differs by {worst:.3g}"
+    threshold = TableCleaningParams().contact_threshold
+    windows = [phase_windows(r.times, r.f_d[:, 2], threshold) for r in (fresh_ref, shipped_ref)]
+    assert len(windows[0]) == len(windows[1])
+    np.testing.assert_allclose(windows[0], windows[1], atol=1.0e-3 + 1e-9)  # a crossing may move by one tick
 
     # The learned reference reproduces the real demonstrations' mean within their spread.
     demos = load_demo_set(tmp_path / "demos")
