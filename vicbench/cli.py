@@ -220,6 +220,7 @@ def _cmd_run_sweep(args: argparse.Namespace) -> int:
                 progress=not args.no_progress,
                 extend=args.extend,
                 retry_failed=args.retry_failed,
+                figures=not args.no_figures,
             )
     except KeyboardInterrupt:
         _interrupted(out)

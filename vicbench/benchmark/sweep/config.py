@@ -295,6 +295,9 @@ def paper_program() -> tuple[dict[str, Any], ...]:
 DISTURBED_ENV_SUFFIX = "TableCleaningDisturbed-v0"
 """Id suffix of the environment whose built-in program is the paper's."""
 
+_NO_FIXED_PROGRAM = ("TableCleaning-v0", "TableCleaningRandom-v0")
+"""vicbench's environments without a fixed program: nominal (none) and random (a new one each episode)."""
+
 
 def _own_program(
     suite: SuiteConfig, condition: str, program: tuple[dict[str, Any], ...] | None, listed: bool
@@ -308,9 +311,9 @@ def _own_program(
         return _load_program(f"condition_kwargs.{condition}.disturbances", given)
     if program is not None and listed:
         return copy.deepcopy(program)
-    if suite.env_id(condition).endswith(DISTURBED_ENV_SUFFIX):
-        return copy.deepcopy(program) if program is not None else paper_program()
-    return None
+    if suite.env_id(condition).rpartition("/")[2].rpartition(":")[2] in _NO_FIXED_PROGRAM:
+        return None
+    return copy.deepcopy(program) if program is not None else paper_program()
 
 
 def find_disturbance(program: Sequence[Mapping[str, Any]], owner: str) -> int | None:
@@ -374,9 +377,10 @@ class SweepConfig:
         """The fixed program ``disturbance.*`` varies in ``condition``; ``None`` when it has none.
 
         In order: the condition's own ``disturbances`` (a list or a YAML path; ``"random"``: none), the
-        sweep's ``program`` for a condition listed in ``disturbance_conditions``, the paper's program of the
-        disturbed environment. The nominal and random environments have no fixed program (the random one
-        draws a new program each episode), so ``disturbance.*`` keys never apply to them implicitly.
+        sweep's ``program`` for a condition listed in ``disturbance_conditions``; vicbench's nominal and
+        random environments have none (the random one draws a new program each episode), so
+        ``disturbance.*`` keys never apply to them implicitly; any other environment takes the sweep's
+        ``program``, by default the paper's.
         """
         return _own_program(self.suite, condition, self.program, condition in self.disturbance_conditions)
 

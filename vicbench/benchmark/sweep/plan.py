@@ -222,7 +222,20 @@ class SweepPlan:
 def _variant_count(sweep: SweepConfig, select: Any) -> int:
     """At most this many variants (equal random draws merge, so the true count may be lower)."""
     n = math.prod(len(a.values or ()) for a in sweep.grid if select(a))
-    return n * (sweep.draws if any(select(a) for a in sweep.random) else 1)
+    random_axes = [a for a in sweep.random if select(a) and a.distribution is not None]
+    if not random_axes:
+        return n
+    distinct = 1.0  # equal draws merge: discrete axes (choice, randint) have at most this many points
+    for a in random_axes:
+        d = a.distribution
+        assert d is not None
+        if d.kind == "choice":
+            distinct *= len(d.args)
+        elif d.kind == "randint":
+            distinct *= int(d.args[1]) - int(d.args[0]) + 1
+        else:
+            distinct = math.inf
+    return n * int(min(sweep.draws, distinct))
 
 
 def count_sweep_episodes(sweep: SweepConfig) -> int:

@@ -124,6 +124,7 @@ def run_sweep(
     extend: bool = False,
     retry_failed: bool = False,
     on_episode: EpisodeCallback | None = None,
+    figures: bool = True,
 ) -> SweepRun:
     """Run (or resume, or with ``extend`` grow) ``sweep`` in ``run_dir``; see the module doc.
 
@@ -136,6 +137,7 @@ def run_sweep(
         extend: accept a folder holding a smaller version of this sweep.
         retry_failed: rerun finished episodes whose status is not ok.
         on_episode: called with each finished row (see :func:`~vicbench.benchmark.runner.run_suite`).
+        figures: draw the sweep's declared figure (``--no-figures``: no figure at all).
     """
     plan = expand_sweep(sweep)
     run_dir = Path(run_dir)
@@ -161,7 +163,5 @@ def run_sweep(
         on_episode=on_episode,
         backend=backend,
     )
-    report = (
-        write_sweep_report(run_dir, plan.to_dict(), figures=plan.suite.figures) if result.report is not None else None
-    )
+    report = write_sweep_report(run_dir, plan.to_dict(), figures=figures) if result.report is not None else None
     return SweepRun(plan, result, report)
