@@ -30,8 +30,10 @@ backend; nothing here imports the runner.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
+import socket
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -138,8 +140,62 @@ class LocalBackend:
         )
 
 
-def ray_episode(task: EpisodeTask) -> EpisodeOutcome:
-    """The body of a Ray task: run the episode and return its outcome (the driver saves it)."""
+def _resolve(value: Any, cwd: Path) -> Any:
+    if isinstance(value, str):
+        looks_like_a_file = "." in value or "/" in value
+        if looks_like_a_file and not os.path.isabs(value) and len(value) < 4096 and "\0" not in value:
+            candidate = cwd / value
+            try:
+                if candidate.exists():
+                    return str(candidate)
+            except (OSError, ValueError):
+                return value
+        return value
+    if isinstance(value, dict):
+        return {k: _resolve(v, cwd) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_resolve(v, cwd) for v in value]
+    return value
+
+
+def resolve_task_paths(task: EpisodeTask, cwd: Path) -> EpisodeTask:
+    """``task`` with every relative file name (env kwargs, policy parameters, a ``file.py:Class`` policy)
+    made absolute against ``cwd`` (names of files that exist there; everything else unchanged)."""
+    from vicbench.benchmark.suite import PolicySpec
+
+    name = task.policy.name
+    module, sep, attr = name.rpartition(":")
+    if sep and (module.endswith(".py") or "/" in module) and not os.path.isabs(module) and (cwd / module).exists():
+        name = f"{cwd / module}:{attr}"
+    policy = PolicySpec(name, _resolve(task.policy.params, cwd), label=task.policy.label)
+    return dataclasses.replace(task, policy=policy, env_kwargs=_resolve(task.env_kwargs, cwd))
+
+
+def _package_dir() -> str:
+    import vicbench
+
+    return str(Path(vicbench.__file__).resolve().parent)
+
+
+def ray_episode(task: EpisodeTask, driver_package: str | None = None) -> EpisodeOutcome:
+    """The body of a Ray task: run the episode and return its outcome (the driver saves it).
+
+    ``driver_package`` is the folder of the driver's ``vicbench``: a worker that imported another copy
+    (another checkout first on its path, another install) refuses with an ``env_error`` naming both,
+    rather than silently running other code than the driver's.
+    """
+    here = _package_dir()
+    if driver_package is not None and here != driver_package:
+        row = empty_row(task)
+        row.update(
+            status="env_error",
+            error=(
+                f"the Ray worker imported vicbench from {here}, the driver from {driver_package}: not the same "
+                "code; install the driver's vicbench where the workers run, or start the run from a folder that "
+                "does not hold another vicbench checkout"
+            ),
+        )
+        return EpisodeOutcome(task, row)
     return run_episode(task)
 
 
@@ -148,6 +204,10 @@ def _failed_outcome(task: EpisodeTask, exc: BaseException) -> EpisodeOutcome:
     row = empty_row(task)
     row.update(status="env_error", error=f"ray task failed ({type(exc).__name__}: {' '.join(str(exc).split())[:200]})")
     return EpisodeOutcome(task, row, traceback=str(exc))
+
+
+PROBE_TIMEOUT_S: float = 5.0
+"""Seconds :meth:`RayBackend.preflight` waits for a cluster address to accept a connection."""
 
 
 def _import_ray() -> Any:
@@ -202,6 +262,29 @@ class RayBackend:
             raise ConfigError(f"address: expected a Ray address such as 'auto' or 'HOST:6379', got {self.address!r}")
         check_count("max_retries", self.max_retries, low=0)
 
+    def preflight(self) -> None:
+        """Before anything is written: Ray importable, and a cluster ``address`` reachable (within seconds).
+
+        ``ray.init`` retries an unreachable address for minutes; a TCP probe of ``HOST:PORT`` (``ray://``
+        client addresses too) fails at once instead, naming the address. ``auto`` is left to Ray.
+        """
+        _import_ray()
+        if self.address is None or self.address.strip() == "auto":
+            return
+        text = self.address.strip()
+        target = text.split("://", 1)[1] if "://" in text else text
+        host, sep, port = target.rpartition(":")
+        if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise ConfigError(f"address: expected 'auto', 'HOST:PORT' or 'ray://HOST:PORT', got {self.address!r}")
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=PROBE_TIMEOUT_S):
+                pass
+        except OSError as exc:
+            raise VicbenchError(
+                f"backend ray: cannot reach a Ray cluster at {self.address!r} ({exc.strerror or exc}); nothing "
+                "was written. Start it (ray start --head) or check --address"
+            ) from None
+
     def _connect(self, ray: Any) -> bool:
         """Initialise Ray if needed; return whether this call started it (and must shut it down)."""
         if ray.is_initialized():
@@ -238,9 +321,13 @@ class RayBackend:
         remote = ray.remote(num_cpus=1, max_retries=self.max_retries)(ray_episode)
         refs: dict[Any, EpisodeTask] = {}
         pending: list[Any] = []
+        cwd = Path.cwd()
         try:
             capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
-            refs = {remote.remote(task): task for task in tasks}
+            # Workers run elsewhere (another directory, another machine): relative file names are resolved
+            # here, on the driver, as a local run resolves them; the saved task keeps the names as written.
+            package = _package_dir()
+            refs = {remote.remote(resolve_task_paths(task, cwd), package): task for task in tasks}
             pending = list(refs)
             running(min(capacity, len(pending)))
             while pending:
@@ -256,6 +343,7 @@ class RayBackend:
                         continue
                     except RayError as exc:
                         outcome = _failed_outcome(task, exc)
+                    outcome = dataclasses.replace(outcome, task=task)
                     save_episode(run_dir, outcome)
                     done(task, outcome.row)
                 running(min(capacity, len(pending)))

@@ -131,6 +131,9 @@ def run_suite(
     """
     n_workers = check_count("workers", suite.workers if workers is None else workers)
     check_suite(suite)
+    preflight = getattr(backend, "preflight", None)
+    if callable(preflight):  # e.g. an unreachable Ray address: refused before the folder is touched
+        preflight()
     with sigterm_as_interrupt(), claim_run_folder(run_dir, suite) as inputs:
         return _run(suite, Path(run_dir), inputs, n_workers, progress, report, retry_failed, on_episode, backend)
 

@@ -141,6 +141,9 @@ def run_sweep(
     """
     plan = expand_sweep(sweep)
     run_dir = Path(run_dir)
+    preflight = getattr(backend, "preflight", None)
+    if callable(preflight):  # e.g. an unreachable Ray address: refused before the folder is touched
+        preflight()
     if run_dir.exists() and not run_dir.is_dir():
         raise ConfigError(f"--out: {str(run_dir)!r} is an existing file, not a run folder; choose another --out")
     with lock_run_folder(run_dir):
