@@ -52,9 +52,12 @@ def test_relative_policy_and_params_paths_work_on_ray_as_locally(tmp_path, capsy
             """
         )
     )
-    Path("p.yaml").write_text("max_episode_seconds: 0.3\n")
+    Path("p.yaml").write_text("max_episode_seconds: 0.3\n")  # 300 ticks instead of the default 60 s
+    Path("suite.yaml").write_text(
+        "policies: [relpols.py:Cls]\nconditions: [nominal]\nseeds: 1\nenv_kwargs: {params: p.yaml}\n"
+    )
     before = set(glob.glob(os.path.join(tempfile.gettempdir(), "vicbench-ray-*")))
-    args = [*RUN, "--policies", "relpols.py:Cls", "--env-kwarg", "params=p.yaml", "--workers", "1"]
+    args = ["run", "--suite", "suite.yaml", "--no-progress", "--no-figures", "--workers", "1"]
     assert main([*args, "--backend", "ray", "--out", "ray_run"]) == 0, capsys.readouterr().err
     assert main([*args, "--out", "local_run"]) == 0
     import pandas as pd
@@ -63,5 +66,5 @@ def test_relative_policy_and_params_paths_work_on_ray_as_locally(tmp_path, capsy
     local_rows = pd.read_csv("local_run/episodes.csv")
     assert (ray_rows["status"] == "ok").all() and (local_rows["status"] == "ok").all()
     assert ray_rows["steps"].tolist() == local_rows["steps"].tolist()
-    assert local_rows["steps"][0] < 5000  # p.yaml's 0.3 s episode applied, not the smoke suite's 5 s
+    assert local_rows["steps"][0] == 300  # p.yaml's 0.3 s episode at 1 kHz
     assert set(glob.glob(os.path.join(tempfile.gettempdir(), "vicbench-ray-*"))) <= before
