@@ -12,6 +12,7 @@
     vicbench learn DEMOS_DIR --out MODEL.npz [--config FIT.yaml] [--n-components K]
     vicbench teach --out DEMOS_DIR [--demos 3] [--seed S] [--overwrite]
     vicbench train --algo sac|ppo|td3 --condition C --steps N --seed S --envs N --out DIR [...]
+    vicbench tune --policy OS --condition random --trials N --seeds S --out DIR [...]  (docs/tuning.md)
     vicbench list                      (policies, suites, conditions, metrics)
 
 Exit codes: 0 success; 1 some episodes failed (``run``); 2 a usage or
@@ -134,6 +135,10 @@ def build_parser() -> argparse.ArgumentParser:
     teach.set_defaults(func=_cmd_teach)
 
     _add_train_parser(sub)
+
+    from vicbench.tuning.command import add_tune_parser
+
+    add_tune_parser(sub)
 
     lst = sub.add_parser("list", help="list policies, suites, conditions and metrics")
     lst.set_defaults(func=_cmd_list)

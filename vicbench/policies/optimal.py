@@ -27,9 +27,76 @@ from vicbench.errors import ConfigError
 from vicbench.optimize import DampingModel, SolveStatus, StiffnessQPParams, StiffnessQPResult, make_solver
 from vicbench.policies.env_access import control_dt, qp_params
 from vicbench.policies.impact_guard import ImpactGuard, cartesian_inertia_z
-from vicbench.policies.protocol import Observation, StiffnessPolicyBase
+from vicbench.policies.protocol import Observation, StiffnessPolicyBase, TunableParameter
 
-__all__ = ["OptimalStiffness"]
+__all__ = ["OS_TUNABLE_PARAMETERS", "OptimalStiffness"]
+
+_PAPER = StiffnessQPParams()
+
+
+def _os_tunables() -> tuple[TunableParameter, ...]:
+    out: list[TunableParameter] = []
+    for j, axis in enumerate("xyz"):
+        q = _PAPER.Q[j]
+        out.append(
+            TunableParameter(
+                f"Q_{axis}",
+                q / 10.0,
+                q * 10.0,
+                log=True,
+                key="Q",
+                index=j,
+                default=q,
+                description=f"force-tracking weight along {axis} (diagonal of Q), paper {q:g}",
+            )
+        )
+    for j, axis in enumerate("xyz"):
+        r = _PAPER.R[j]
+        out.append(
+            TunableParameter(
+                f"R_{axis}",
+                r / 10.0,
+                r * 10.0,
+                log=True,
+                key="R",
+                index=j,
+                default=r,
+                description=f"stiffness-regularisation weight along {axis} (diagonal of R), paper {r:g}",
+            )
+        )
+    out.append(
+        TunableParameter(
+            "eps",
+            0.1,
+            0.45,
+            key="eps",
+            default=_PAPER.eps,
+            tuned_by_default=False,
+            description=f"the QP's tank floor [J], paper {_PAPER.eps:g} (the env's own floor is not tuned)",
+        )
+    )
+    for j, axis in enumerate("xyz"):
+        k = _PAPER.k_min[j]
+        out.append(
+            TunableParameter(
+                f"k_min_{axis}",
+                k,
+                600.0,
+                key="k_min",
+                index=j,
+                default=k,
+                tuned_by_default=False,
+                description=f"the QP's lower stiffness bound along {axis} [N/m], paper {k:g}",
+            )
+        )
+    return tuple(out)
+
+
+OS_TUNABLE_PARAMETERS: tuple[TunableParameter, ...] = _os_tunables()
+"""What ``vicbench tune`` searches for OS: the diagonals of Q and R on a log scale, one decade either side of the
+paper's values (3200 and 1); on request (``--params``) the QP's tank floor ``eps`` in [0.1, 0.45] J and ``k_min``
+per axis in [200, 600] N/m. The QP's solution depends on Q_j / R_j and the relative weights across axes only
+(scaling all six by one factor leaves it unchanged)."""
 
 
 DAMPING_MODELS = tuple(m.value for m in DampingModel)
@@ -59,6 +126,7 @@ class OptimalStiffness(StiffnessPolicyBase):
     """
 
     name = "OS"
+    tunable_parameters = OS_TUNABLE_PARAMETERS
 
     def __init__(
         self,
