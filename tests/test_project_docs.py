@@ -14,6 +14,7 @@ WRITTEN_BY_THE_PROJECT = {
     "summary.md": "vicbench/benchmark/report.py",
     "impact.md": "experiments/impact_study.py",
     "sweep_summary.md": "vicbench/benchmark/sweep_report.py",
+    "heldout.md": "vicbench/tuning/heldout.py",
 }
 """Markdown files the project writes into a run directory (named, not cited), and the module that writes each."""
 THIS_FILE = Path(__file__).resolve()

@@ -9,7 +9,7 @@ Usage::
 
 Modules:
 
-* :mod:`~vicbench.tuning.space` - the declared parameters (:class:`~vicbench.policies.TunableParameter`),
+* :mod:`~vicbench.tuning.space` - the declared parameters (:class:`~vicbench.policies.protocol.TunableParameter`),
   the searched subset, :func:`compose_params`.
 * :mod:`~vicbench.tuning.objective` - the objectives (``--objective``) and their penalties.
 * :mod:`~vicbench.tuning.config` - :class:`TuneConfig`, the training and held-out seeds.
@@ -33,6 +33,7 @@ _LAZY: dict[str, str] = {  # imported on first use: `vicbench --help` builds the
     "compose_params": "vicbench.tuning.space",
     "declared_parameters": "vicbench.tuning.space",
     "search_space": "vicbench.tuning.space",
+    "TunableParameter": "vicbench.policies.protocol",
     "TuneResult": "vicbench.tuning.study",
     "run_tune": "vicbench.tuning.study",
 }
@@ -41,6 +42,7 @@ __all__ = [
     "HELDOUT_SEED_BASE",
     "OBJECTIVES",
     "TRAIN_SEED_BASE",
+    "TunableParameter",
     "TuneConfig",
     "TuneResult",
     "compose_params",
