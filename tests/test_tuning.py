@@ -247,7 +247,7 @@ def test_a_trial_left_running_is_finished_with_the_parameters_it_drew(tmp_path: 
     assert [r["state"] for r in rows] == ["COMPLETE", "COMPLETE"] and float(rows[1]["R_z"]) == drawn
 
 
-def test_the_plugin_example_of_the_docs_tunes(tmp_path: Path) -> None:
+def test_the_plugin_example_of_the_docs_tunes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     text = (ROOT / "docs" / "tuning.md").read_text()
     match = re.search(r"<!-- plugin-example: (\S+) -->\n```python\n(.*?)```", text, flags=re.DOTALL)
     assert match, "docs/tuning.md lost its plug-in example"
@@ -255,26 +255,29 @@ def test_the_plugin_example_of_the_docs_tunes(tmp_path: Path) -> None:
     path.write_text(match.group(2))
     out = tmp_path / "tune"
     policy = f"{path}:PressHarder"
-    assert (
-        main(
-            [
-                "tune",
-                "--policy",
-                policy,
-                "--condition",
-                "nominal",
-                "--trials",
-                "2",
-                "--out",
-                str(out),
-                "--no-heldout",
-                *TINY,
-            ]
-        )
-        == 0
-    )
+    args = ["tune", "--policy", policy, "--condition", "nominal", "--trials", "2", "--out", str(out), "--no-heldout"]
+    assert main([*args, *(a for a in TINY if a != "--no-progress")]) == 0  # with the progress bar
+    bar = capsys.readouterr().err
+    assert "trials:" in bar and re.search(r"best [0-9.]+ \(#[01]\)", bar), bar[-500:]
     rows = _trials(out)
     assert (float(rows[0]["k_xy"]), float(rows[0]["gain"])) == (200.0, 10.0)
     assert 200.0 <= float(rows[1]["k_xy"]) <= 1000.0 and 1.0 <= float(rows[1]["gain"]) <= 100.0
     assert set(yaml.safe_load((out / "best_params.yaml").read_text())) == {"gain", "k_xy"}
     assert rows[0]["value"] != rows[1]["value"]  # different parameters, a different score: the policy was used
+
+
+def test_backend_options_reach_the_tuner(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """--backend ray and --workers are handed to run_tune as a Ray backend with that many CPUs (not run here)."""
+    import vicbench.tuning.study as study
+
+    seen: dict[str, Any] = {}
+
+    def fake_run_tune(config: TuneConfig, out: Path, **kw: Any) -> Any:
+        seen.update(kw, config=config)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(study, "run_tune", fake_run_tune)
+    args = ["tune", "--trials", "2", "--out", str(tmp_path / "t"), "--backend", "ray", "--workers", "3", *TINY]
+    assert main(args) == 130
+    assert type(seen["backend"]).__name__ == "RayBackend" and seen["workers"] == 3 and seen["trials"] == 2
+    assert main(["tune", "--trials", "2", "--out", str(tmp_path / "t"), "--backend", "dask", *TINY]) == 2

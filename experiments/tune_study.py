@@ -1,0 +1,256 @@
+"""Tuned OS against the paper's OS: the REPORT section from a ``vicbench tune`` study folder.
+
+Reads a finished ``vicbench tune --policy OS`` folder (``tune.json``, ``trials.csv``, ``best_params.yaml``,
+``heldout.json`` and the held-out run folders) and writes ``experiments/REPORT_tuning.md``: the command, the
+training scores, which weights moved and by how much (with Q_j / R_j, what the QP's solution depends on), the
+held-out gains and losses per condition, and the verdict on the issue's goal (on held-out random programs at
+least 10 % lower F_z RMSE than the paper's OS, no more safety stops, the tank never below eps).
+
+With ``--ablate`` (the default) it also runs, on the same held-out seeds and episode settings, OS with only the
+z-axis weights of the tuned set (x and y at the paper's values) and OS with only the x and y weights tuned: the
+ablation that says which axis the held-out change comes from. Those run folders go to ``DIR/ablation/``.
+
+    python experiments/tune_study.py --study runs/tune_os [--no-ablate] [--workers 2] \
+        [--command "vicbench tune ..."] [--out experiments/REPORT_tuning.md]
+
+Ends with one line ``RESULT {json}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import shutil
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from vicbench.benchmark.runner import run_suite
+from vicbench.benchmark.schema import read_episodes_csv
+from vicbench.benchmark.suite import PolicySpec, SuiteConfig
+from vicbench.optimize import StiffnessQPParams
+from vicbench.tuning.heldout import GAIN_GOAL, condition_stats
+from vicbench.tuning.study import params_digest
+
+PAPER = StiffnessQPParams()
+AXES = "xyz"
+
+
+def _fmt(x: float, spec: str = ".3g") -> str:
+    return "-" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def _stats(run_dir: Path) -> dict[str, dict[str, float]]:
+    return condition_stats(read_episodes_csv(run_dir / "episodes.csv").to_dict(orient="records"))
+
+
+def _command(cfg: dict[str, Any], trials: int, workers: int) -> str:
+    parts = [
+        "vicbench tune",
+        f"--policy {cfg['policy']}",
+        f"--condition {cfg['condition']}",
+        f"--trials {trials}",
+        f"--seeds {cfg['seeds']}",
+        "--out DIR",
+        f"--workers {workers}",
+        f"--decision-every {cfg['decision_every']}",
+    ]
+    if cfg.get("episode_seconds") is not None:
+        parts.append(f"--episode-seconds {cfg['episode_seconds']:g}")
+    if cfg.get("held_out") != 5:
+        parts.append(f"--held-out {cfg['held_out']}")
+    return " ".join(parts)
+
+
+def _ablation(study: Path, cfg: dict[str, Any], best: dict[str, Any], workers: int) -> dict[str, dict[str, Any]]:
+    """OS with the tuned z weights only, and with the tuned x, y weights only, on the held-out episodes."""
+    q, r = list(best.get("Q", PAPER.Q)), list(best.get("R", PAPER.R))
+    variants = {
+        "OS-tuned-z": {"Q": [PAPER.Q[0], PAPER.Q[1], q[2]], "R": [PAPER.R[0], PAPER.R[1], r[2]]},
+        "OS-tuned-xy": {"Q": [q[0], q[1], PAPER.Q[2]], "R": [r[0], r[1], PAPER.R[2]]},
+    }
+    env_kwargs: dict[str, Any] = {"decision_every": cfg["decision_every"]}
+    if cfg.get("episode_seconds") is not None:
+        env_kwargs["max_episode_seconds"] = cfg["episode_seconds"]
+    seeds = [1_000_000 + i for i in range(cfg["held_out"])]
+    out: dict[str, dict[str, Any]] = {}
+    for label, params in variants.items():
+        suite = SuiteConfig(
+            name="tune-ablation",
+            policies=(PolicySpec("OS", params, label=label),),
+            conditions=("random", "disturbed"),
+            seeds=seeds,
+            env_kwargs=env_kwargs,
+            workers=workers,
+            figures=False,
+        )
+        run_dir = study / "ablation" / label
+        run_suite(suite, run_dir, progress=False, report=True)
+        out[label] = {"params": params, "stats": _stats(run_dir)}
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--study", type=Path, required=True, help="the vicbench tune folder")
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "REPORT_tuning.md")
+    ap.add_argument("--no-ablate", action="store_true", help="skip the per-axis ablation")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--command", help="the vicbench tune command as run (default: rebuilt from tune.json)")
+    ap.add_argument("--wall", help="wall time of the tune, as measured (free text, e.g. '38 min')")
+    args = ap.parse_args()
+
+    study: Path = args.study
+    doc = json.loads((study / "tune.json").read_text())
+    cfg = doc["config"]
+    if cfg["policy"] != "OS":
+        raise SystemExit("tune_study.py reports on an OS tune (Q and R); this folder tuned " + cfg["policy"])
+    with (study / "trials.csv").open(newline="") as fh:
+        trials = list(csv.DictReader(fh))
+    done = [t for t in trials if t["state"] == "COMPLETE"]
+    best_t = min(done, key=lambda t: (float(t["value"]), int(t["number"])))
+    base_t = next(t for t in done if t["baseline"] == "True")
+    best = yaml.safe_load((study / "best_params.yaml").read_text())
+    held = json.loads((study / "heldout.json").read_text())
+    command = args.command or _command(cfg, len(trials), args.workers)
+
+    lines = ["## Tuned OS vs the paper's OS (`vicbench tune`, issue 23)", ""]
+    lines.append(f"Generated by `python experiments/tune_study.py --study {study}` from the study folder of")
+    lines.append("")
+    lines.append(f"    {command}")
+    lines.append("")
+    secs = cfg.get("episode_seconds")
+    lines.append(
+        f"Optuna TPE (multivariate, sampler seed {cfg['sampler_seed']}), {len(trials)} trials "
+        f"({len(done)} completed), each {cfg['seeds']} training episodes of `{cfg['condition']}` on seeds "
+        f"{cfg['train_seeds'][0]}..{cfg['train_seeds'][1]}; objective `{cfg['objective']}` = mean F_z RMSE in "
+        f"contact + {cfg['stop_penalty']:g} N per safety stop + {cfg['tank_penalty']:g} N per second below eps. "
+        f"**Compute-lean settings, said plainly:** a decision every {cfg['decision_every']} ticks (not the paper's "
+        f"1 kHz) and episodes capped at {_fmt(secs, 'g') if secs else 'the whole task'} s, in training and held-out "
+        "episodes alike (the paper's OS runs with the same settings in the comparison)"
+        + (f"; the tune took {args.wall} on 2 shared cores" if args.wall else "")
+        + "."
+    )
+    lines.append("")
+    lines.append(
+        f"Training score: the paper's weights (trial {base_t['number']}) {float(base_t['value']):.3g} "
+        f"(F_z RMSE {float(base_t['force_rmse_z']):.3g} N, {base_t['safety_stops']} stops, "
+        f"{float(base_t['tank_below_eps_s']):.3g} s below eps); best (trial {best_t['number']}) "
+        f"{float(best_t['value']):.3g} (F_z RMSE {float(best_t['force_rmse_z']):.3g} N, {best_t['safety_stops']} "
+        f"stops, {float(best_t['tank_below_eps_s']):.3g} s below eps). History: "
+        "[`tune_history.png`](tune_history.png)."
+    )
+    lines.append("")
+    lines.append("### Which weights moved")
+    lines.append("")
+    lines.append("| axis | Q paper | Q tuned | x | R paper | R tuned | x | Q/R paper | Q/R tuned | x |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|")
+    q, r = list(best.get("Q", PAPER.Q)), list(best.get("R", PAPER.R))
+    moved = []
+    for j, ax in enumerate(AXES):
+        rq, rr = q[j] / PAPER.Q[j], r[j] / PAPER.R[j]
+        ratio0, ratio1 = PAPER.Q[j] / PAPER.R[j], q[j] / r[j]
+        moved.append({"axis": ax, "Q": q[j], "R": r[j], "Q_over_R_factor": ratio1 / ratio0})
+        lines.append(
+            f"| {ax} | {PAPER.Q[j]:g} | {q[j]:.4g} | {rq:.2f} | {PAPER.R[j]:g} | {r[j]:.3g} | {rr:.2f} | "
+            f"{ratio0:.4g} | {ratio1:.4g} | {ratio1 / ratio0:.2f} |"
+        )
+    lines.append("")
+    lines.append(
+        "x = tuned / paper. The QP's solution depends on Q_j / R_j and on the weights' relative sizes across "
+        "axes only (scaling all six by one factor leaves it unchanged; `tests/test_tuning.py` checks it), so the "
+        "Q/R columns are the ones to read."
+    )
+    lines.append("")
+    lines.append("### Held-out episodes")
+    lines.append("")
+    lines.append((study / "heldout.md").read_text().strip())
+    lines.append("")
+    abl: dict[str, dict[str, Any]] = {}
+    if not args.no_ablate:
+        abl = _ablation(study, cfg, best, args.workers)
+        base = _stats(study / "heldout" / "baseline")
+        tuned = _stats(study / "heldout" / f"tuned-{params_digest(best)}")
+        lines.append("### Ablation: which axis the change comes from")
+        lines.append("")
+        lines.append(
+            "Same held-out seeds and settings; `OS-tuned-z` takes only the z weights of the tuned set (x, y at the "
+            "paper's), `OS-tuned-xy` only the x and y weights. F_z RMSE [N] / safety stops / ticks below eps:"
+        )
+        lines.append("")
+        lines.append("| condition | OS (paper) | OS-tuned | OS-tuned-z | OS-tuned-xy |")
+        lines.append("|---|---|---|---|---|")
+        for cond in ("random", "disturbed"):
+            cells = []
+            for s in (base, tuned, abl["OS-tuned-z"]["stats"], abl["OS-tuned-xy"]["stats"]):
+                c = s.get(cond, {})
+                cells.append(
+                    f"{_fmt(c.get('force_rmse_z', math.nan))} / {int(c.get('stops', 0))} / {int(c.get('below', 0))}"
+                )
+            lines.append(f"| {cond} | " + " | ".join(cells) + " |")
+        lines.append("")
+    rnd = next((r for r in held["rows"] if r["condition"] == "random" and r["suite"] == "tune"), None)
+    verdict: dict[str, Any] = {}
+    if rnd is not None:
+        gain = rnd["gain_pct"] if rnd["gain_pct"] is not None else math.nan
+        ok_gain = math.isfinite(gain) and gain >= GAIN_GOAL
+        ok_stops = rnd["stops_tuned"] <= rnd["stops_base"] and rnd["failed_tuned"] == 0
+        ok_tank = rnd["below_eps_tuned"] == 0
+        verdict = {
+            "gain_pct": gain,
+            "stops_paper": rnd["stops_base"],
+            "stops_tuned": rnd["stops_tuned"],
+            "below_eps_paper": rnd["below_eps_base"],
+            "below_eps_tuned": rnd["below_eps_tuned"],
+            "met": bool(ok_gain and ok_stops and ok_tank),
+        }
+        lines.append("### Verdict")
+        lines.append("")
+        parts = [
+            f"F_z RMSE {_fmt(rnd['rmse_base'])} N -> {_fmt(rnd['rmse_tuned'])} N ({_fmt(gain, '.1f')} % lower; goal "
+            f">= {GAIN_GOAL:g} %: {'met' if ok_gain else 'not met'})",
+            f"safety stops {rnd['stops_base']} -> {rnd['stops_tuned']} ({'no more' if ok_stops else 'more'})",
+            f"ticks with the tank below eps {rnd['below_eps_base']} -> {rnd['below_eps_tuned']} "
+            f"({'tank >= eps throughout' if ok_tank else 'the tank went below eps'})",
+        ]
+        lines.append(
+            f"On the {rnd['episodes']} held-out random programs: "
+            + "; ".join(parts)
+            + ". "
+            + (
+                "**The tuned OS meets the issue's goal.**"
+                if verdict["met"]
+                else "**The tuned OS does not meet the issue's goal on these episodes.**"
+            )
+        )
+        if rnd["below_eps_base"] > 0:
+            lines.append("")
+            lines.append(
+                f"The paper's OS itself lets the tank below eps here ({rnd['below_eps_base']} ticks): with a decision "
+                f"every {cfg['decision_every']} ticks its one-step tank row does not hold over the ticks between "
+                "decisions (at 1 kHz it does: `experiments/REPORT.md`, tank min 0.400 J)."
+            )
+        lines.append("")
+    text = "\n".join(lines).rstrip() + "\n"
+    args.out.write_text(text)
+    if (study / "history.png").is_file():
+        shutil.copyfile(study / "history.png", args.out.parent / "tune_history.png")
+    print(text)
+    result = {
+        "trials": len(trials),
+        "best_value": float(best_t["value"]),
+        "baseline_value": float(base_t["value"]),
+        "best_params": best,
+        "moved": moved,
+        "heldout": held["rows"],
+        "ablation": {k: v["stats"] for k, v in abl.items()},
+        "verdict": verdict,
+    }
+    print("RESULT " + json.dumps(result, default=float))
+
+
+if __name__ == "__main__":
+    main()
