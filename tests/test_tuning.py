@@ -248,7 +248,7 @@ def test_a_trial_left_running_is_finished_with_the_parameters_it_drew(tmp_path: 
 
 
 def test_the_plugin_example_of_the_docs_tunes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    text = (ROOT / "docs" / "tuning.md").read_text()
+    text = (ROOT / "docs/tuning.md").read_text()
     match = re.search(r"<!-- plugin-example: (\S+) -->\n```python\n(.*?)```", text, flags=re.DOTALL)
     assert match, "docs/tuning.md lost its plug-in example"
     path = tmp_path / match.group(1)
@@ -281,3 +281,36 @@ def test_backend_options_reach_the_tuner(monkeypatch: pytest.MonkeyPatch, tmp_pa
     assert main(args) == 130
     assert type(seen["backend"]).__name__ == "RayBackend" and seen["workers"] == 3 and seen["trials"] == 2
     assert main(["tune", "--trials", "2", "--out", str(tmp_path / "t"), "--backend", "dask", *TINY]) == 2
+
+
+def test_the_heldout_comparison_runs_the_per_disturbance_suite_when_present(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Stand-in for issue 17's built-in suite: its conditions and episode length, the tune's seeds and rate."""
+    import vicbench.tuning.heldout as heldout
+    from vicbench.benchmark import load_suite, read_episodes_csv
+
+    pd_file = tmp_path / "per-disturbance.yaml"
+    pd_file.write_text(
+        "name: per-disturbance\npolicies: [LS]\nconditions: [nominal]\nseeds: [0]\n"
+        "env_kwargs: {max_episode_seconds: 1.6, decision_every: 1}\nfigures: false\n"
+    )
+    monkeypatch.setattr(heldout, "builtin_suites", lambda: {"per-disturbance": pd_file})
+    monkeypatch.setattr(heldout, "load_suite", lambda name: load_suite(str(pd_file)))
+    cfg = TuneConfig(seeds=1, params=("Q_z",), episode_seconds=1.6, held_out=1)
+    best = {"Q": [3200.0, 3200.0, 6400.0]}
+    result = heldout.compare(cfg, best, tmp_path / "study")
+    assert [(r["suite"], r["condition"]) for r in result.rows] == [
+        ("tune", "random"),
+        ("tune", "disturbed"),
+        ("per-disturbance", "nominal"),
+    ]
+    assert not result.notes
+    folder = next((tmp_path / "study" / "heldout").glob("tuned-*-per-disturbance"))
+    ep = read_episodes_csv(folder / "episodes.csv")
+    assert list(ep["seed"]) == [HELDOUT_SEED_BASE] and list(ep["policy"]) == ["OS-tuned"]
+    assert list(ep["steps"]) == [1600]  # the suite's own episode length
+    stored = yaml.safe_load((folder / "config.json").read_text())["suite"]
+    assert stored["env_kwargs"] == {"max_episode_seconds": 1.6, "decision_every": 20}
+    assert stored["policies"][0]["params"] == best
+    assert "| per-disturbance: nominal | 1 |" in result.markdown

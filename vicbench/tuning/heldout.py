@@ -5,8 +5,8 @@ seed) of the ``random`` and ``disturbed`` conditions with the tune's episode set
 ``per-disturbance`` suite when this vicbench ships it (its own conditions and episode lengths, the tune's
 ``decision_every`` and the held-out seeds); without it a note says it was skipped. Folders:
 ``DIR/heldout/baseline`` (the policy's own parameters: for OS the paper's OS) and ``DIR/heldout/tuned-<digest>``
-(and ``...-per-disturbance``), ordinary resumable run folders. The table goes to ``DIR/heldout.md`` and the
-numbers to ``DIR/heldout.json``.
+(and ``...-per-disturbance``), ordinary resumable run folders. The table goes to ``heldout.md`` in the study
+folder and the numbers to ``heldout.json`` beside it.
 """
 
 from __future__ import annotations
