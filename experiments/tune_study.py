@@ -31,6 +31,7 @@ import yaml
 from vicbench.benchmark.runner import run_suite
 from vicbench.benchmark.schema import read_episodes_csv
 from vicbench.benchmark.suite import PolicySpec, SuiteConfig
+from vicbench.io_atomic import to_jsonable
 from vicbench.optimize import StiffnessQPParams
 from vicbench.tuning.heldout import GAIN_GOAL, condition_stats
 from vicbench.tuning.study import params_digest
@@ -65,12 +66,19 @@ def _command(cfg: dict[str, Any], trials: int, workers: int) -> str:
     return " ".join(parts)
 
 
-def _ablation(study: Path, cfg: dict[str, Any], best: dict[str, Any], workers: int) -> dict[str, dict[str, Any]]:
-    """OS with the tuned z weights only, and with the tuned x, y weights only, on the held-out episodes."""
+def _trial_params(t: dict[str, str]) -> dict[str, Any]:
+    return {"Q": [float(t[f"Q_{a}"]) for a in AXES], "R": [float(t[f"R_{a}"]) for a in AXES]}
+
+
+def _ablation(
+    study: Path, cfg: dict[str, Any], best: dict[str, Any], min_rmse: dict[str, Any], workers: int
+) -> dict[str, dict[str, Any]]:
+    """OS with the tuned z weights only, with the tuned x, y weights only, and the min-RMSE trial, held out."""
     q, r = list(best.get("Q", PAPER.Q)), list(best.get("R", PAPER.R))
     variants = {
         "OS-tuned-z": {"Q": [PAPER.Q[0], PAPER.Q[1], q[2]], "R": [PAPER.R[0], PAPER.R[1], r[2]]},
         "OS-tuned-xy": {"Q": [q[0], q[1], PAPER.Q[2]], "R": [r[0], r[1], PAPER.R[2]]},
+        "OS-min-rmse": min_rmse,
     }
     env_kwargs: dict[str, Any] = {"decision_every": cfg["decision_every"]}
     if cfg.get("episode_seconds") is not None:
@@ -144,6 +152,21 @@ def main() -> None:
         "[`tune_history.png`](tune_history.png)."
     )
     lines.append("")
+    lines.append("### Every trial (training seeds)")
+    lines.append("")
+    lines.append("| trial | Q/R x | Q/R y | Q/R z | objective | F_z RMSE [N] | safety stops | s below eps |")
+    lines.append("|---|---|---|---|---|---|---|---|")
+    for t in sorted(done, key=lambda t: float(t["force_rmse_z"])):
+        pr = _trial_params(t)
+        ratios = " | ".join(f"{pr['Q'][j] / pr['R'][j]:.3g}" for j in range(3))
+        tag = " (paper)" if t["baseline"] == "True" else " (best)" if t["number"] == best_t["number"] else ""
+        lines.append(
+            f"| {t['number']}{tag} | {ratios} | {float(t['value']):.3g} | {float(t['force_rmse_z']):.3g} | "
+            f"{t['safety_stops']} | {float(t['tank_below_eps_s']):.3g} |"
+        )
+    lines.append("")
+    lines.append("Sorted by training F_z RMSE.")
+    lines.append("")
     lines.append("### Which weights moved")
     lines.append("")
     lines.append("| axis | Q paper | Q tuned | x | R paper | R tuned | x | Q/R paper | Q/R tuned | x |")
@@ -171,21 +194,24 @@ def main() -> None:
     lines.append("")
     abl: dict[str, dict[str, Any]] = {}
     if not args.no_ablate:
-        abl = _ablation(study, cfg, best, args.workers)
+        min_t = min(done, key=lambda t: float(t["force_rmse_z"]))
+        abl = _ablation(study, cfg, best, _trial_params(min_t), args.workers)
         base = _stats(study / "heldout" / "baseline")
         tuned = _stats(study / "heldout" / f"tuned-{params_digest(best)}")
         lines.append("### Ablation: which axis the change comes from")
         lines.append("")
         lines.append(
             "Same held-out seeds and settings; `OS-tuned-z` takes only the z weights of the tuned set (x, y at the "
-            "paper's), `OS-tuned-xy` only the x and y weights. F_z RMSE [N] / safety stops / ticks below eps:"
+            "paper's), `OS-tuned-xy` only the x and y weights; `OS-min-rmse` is the trial with the lowest training "
+            f"F_z RMSE (trial {min_t['number']}, whatever its tank and stops). "
+            "F_z RMSE [N] / safety stops / ticks below eps:"
         )
         lines.append("")
-        lines.append("| condition | OS (paper) | OS-tuned | OS-tuned-z | OS-tuned-xy |")
-        lines.append("|---|---|---|---|---|")
+        lines.append("| condition | OS (paper) | OS-tuned | OS-tuned-z | OS-tuned-xy | OS-min-rmse |")
+        lines.append("|---|---|---|---|---|---|")
         for cond in ("random", "disturbed"):
             cells = []
-            for s in (base, tuned, abl["OS-tuned-z"]["stats"], abl["OS-tuned-xy"]["stats"]):
+            for s in (base, tuned, *(abl[k]["stats"] for k in ("OS-tuned-z", "OS-tuned-xy", "OS-min-rmse"))):
                 c = s.get(cond, {})
                 cells.append(
                     f"{_fmt(c.get('force_rmse_z', math.nan))} / {int(c.get('stops', 0))} / {int(c.get('below', 0))}"
@@ -249,7 +275,7 @@ def main() -> None:
         "ablation": {k: v["stats"] for k, v in abl.items()},
         "verdict": verdict,
     }
-    print("RESULT " + json.dumps(result, default=float))
+    print("RESULT " + json.dumps(to_jsonable(result), default=float))
 
 
 if __name__ == "__main__":
