@@ -101,6 +101,31 @@ def _ablation(
     return out
 
 
+def _rate_check(study: Path, cfg: dict[str, Any], workers: int) -> dict[str, Any]:
+    """The paper's OS on the held-out random seeds where its tank fell below eps, again at 1 kHz decisions."""
+    frame = read_episodes_csv(study / "heldout" / "baseline" / "episodes.csv")
+    hit = frame[(frame["condition"] == "random") & (frame["tank_below_eps_steps"] > 0)]
+    seeds = [int(s) for s in hit["seed"]]
+    below: dict[str, int] = {str(cfg["decision_every"]): int(hit["tank_below_eps_steps"].sum())}  # as held out
+    for every in (1,):
+        env_kwargs: dict[str, Any] = {"decision_every": every}
+        if cfg.get("episode_seconds") is not None:
+            env_kwargs["max_episode_seconds"] = cfg["episode_seconds"]
+        suite = SuiteConfig(
+            name="tune-rate-check",
+            policies=(PolicySpec("OS", {}, label="OS"),),
+            conditions=("random",),
+            seeds=seeds,
+            env_kwargs=env_kwargs,
+            workers=workers,
+            figures=False,
+        )
+        run_dir = study / "ablation" / f"rate-{every}"
+        run_suite(suite, run_dir, progress=False, report=True)
+        below[str(every)] = int(read_episodes_csv(run_dir / "episodes.csv")["tank_below_eps_steps"].sum())
+    return {"seeds": seeds, "below": below}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--study", type=Path, required=True, help="the vicbench tune folder")
@@ -252,12 +277,17 @@ def main() -> None:
                 else "**The tuned OS does not meet the issue's goal on these episodes.**"
             )
         )
-        if rnd["below_eps_base"] > 0:
+        if rnd["below_eps_base"] > 0 and not args.no_ablate:
+            rate = _rate_check(study, cfg, args.workers)
+            verdict["rate_check"] = rate
             lines.append("")
             lines.append(
-                f"The paper's OS itself lets the tank below eps here ({rnd['below_eps_base']} ticks): with a decision "
-                f"every {cfg['decision_every']} ticks its one-step tank row does not hold over the ticks between "
-                "decisions (at 1 kHz it does: `experiments/REPORT.md`, tank min 0.400 J)."
+                f"The paper's OS itself lets the tank below eps on these held-out programs ({rnd['below_eps_base']} "
+                f"ticks at a decision every {cfg['decision_every']} ticks). Ablation of the decision rate alone (same "
+                f"weights, seeds and episode length; `DIR/ablation/rate-*`): on the held-out random seeds "
+                f"{rate['seeds']} where it did, ticks below eps are {rate['below'][str(cfg['decision_every'])]} at a "
+                f"decision every {cfg['decision_every']} ticks and {rate['below']['1']} at every tick (1 kHz), where "
+                "its one-step tank row is the paper's."
             )
         lines.append("")
     text = "\n".join(lines).rstrip() + "\n"
