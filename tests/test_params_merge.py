@@ -17,8 +17,7 @@ import yaml
 import vicbench
 from vicbench.benchmark import SuiteConfig, load_suite
 from vicbench.benchmark.report import write_config
-from vicbench.benchmark.sweep import SweepConfig
-from vicbench.benchmark.sweep_plan import expand_sweep
+from vicbench.benchmark.sweep import SweepConfig, expand_sweep
 from vicbench.cli import _suite_from_args, build_parser
 from vicbench.config_loading import override
 from vicbench.envs.params import TableCleaningParams, resolve_params
@@ -159,5 +158,5 @@ def test_merge_params_key_by_key_rules(pad60: Path) -> None:
     assert merge_params(full, {"qp.eps": 0.2}).qp.eps == 0.2
     with pytest.raises(ConfigError, match=r"qp\.eps is given twice"):
         flatten_overrides({"qp.eps": 0.1, "qp": {"eps": 0.2}})
-    with pytest.raises(ConfigError, match=r"TableCleaningParams\.seedx|unknown key\(s\) seedx"):
+    with pytest.raises(ConfigError, match=r"TableCleaningParams\.seedx|unknown key .seedx."):
         override(TableCleaningParams(), {"seedx": 1})
