@@ -134,6 +134,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--command", help="the vicbench tune command as run (default: rebuilt from tune.json)")
     ap.add_argument("--wall", help="wall time of the tune, as measured (free text, e.g. '38 min')")
+    ap.add_argument("--note", help="a sentence on how this study was run, printed under the settings")
     args = ap.parse_args()
 
     study: Path = args.study
@@ -168,6 +169,9 @@ def main() -> None:
         + "."
     )
     lines.append("")
+    if args.note:
+        lines.append(args.note)
+        lines.append("")
     lines.append(
         f"Training score: the paper's weights (trial {base_t['number']}) {float(base_t['value']):.3g} "
         f"(F_z RMSE {float(base_t['force_rmse_z']):.3g} N, {base_t['safety_stops']} stops, "
@@ -260,8 +264,41 @@ def main() -> None:
         }
         lines.append("### Verdict")
         lines.append("")
+        min_t = min(done, key=lambda t: float(t["force_rmse_z"]))
+        base_rmse, min_rmse = float(base_t["force_rmse_z"]), float(min_t["force_rmse_z"])
+        train_gain = 100.0 * (base_rmse - min_rmse) / base_rmse
+        summary = (
+            f"Across the {len(done)} trials the lowest training F_z RMSE was {min_rmse:.3g} N (trial "
+            f"{min_t['number']}, {float(min_t['tank_below_eps_s']):.3g} s below eps), {train_gain:.1f} % below the "
+            f"paper's weights' {base_rmse:.3g} N"
+            + (f": none of the weight sets tried reached {GAIN_GOAL:g} % lower." if train_gain < GAIN_GOAL else ".")
+        )
+        if abl:
+            keep = [k for k in ("OS-tuned-z", "OS-tuned-xy") if abl[k]["stats"].get("random", {}).get("below", 1) == 0]
+            lose = [k for k in ("OS-tuned-z", "OS-tuned-xy") if k not in keep]
+            mr = abl["OS-min-rmse"]["stats"].get("random", {})
+            base_r = rnd["rmse_base"]
+            mr_gain = 100.0 * (base_r - mr.get("force_rmse_z", math.nan)) / base_r
+            summary += (
+                " On the held-out random programs the ablation keeps the tank >= eps with "
+                f"{', '.join(keep) or 'neither half'}"
+                f" and not with {', '.join(lose) or '-'}: the tank's gain comes from the "
+                + (
+                    "x and y weights"
+                    if keep == ["OS-tuned-xy"]
+                    else "z weights"
+                    if keep == ["OS-tuned-z"]
+                    else "whole set"
+                )
+                + f". The trial with the lowest training RMSE is {mr_gain:.1f} % below the paper's OS held out, with "
+                f"{int(mr.get('below', 0))} ticks below eps."
+            )
+        lines.append(summary)
+        lines.append("")
         parts = [
-            f"F_z RMSE {_fmt(rnd['rmse_base'])} N -> {_fmt(rnd['rmse_tuned'])} N ({_fmt(gain, '.1f')} % lower; goal "
+            f"F_z RMSE {_fmt(rnd['rmse_base'])} N -> {_fmt(rnd['rmse_tuned'])} N ("
+            + (f"{gain:.1f} % lower" if gain >= 0 else f"{-gain:.1f} % higher")
+            + "; goal "
             f">= {GAIN_GOAL:g} %: {'met' if ok_gain else 'not met'})",
             f"safety stops {rnd['stops_base']} -> {rnd['stops_tuned']} ({'no more' if ok_stops else 'more'})",
             f"ticks with the tank below eps {rnd['below_eps_base']} -> {rnd['below_eps_tuned']} "
