@@ -23,16 +23,16 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import json
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vicbench import ENV_IDS
 from vicbench.config_loading import from_mapping, load_yaml, merge_env_kwargs, parsed
+from vicbench.envs.interface import env_ids
 from vicbench.errors import ConfigError
+from vicbench.io_atomic import check_json
 from vicbench.policies.registry import policy_label
 from vicbench.validation import check_count
 
@@ -49,7 +49,7 @@ __all__ = [
     "load_suite",
 ]
 
-DEFAULT_ENV_IDS: dict[str, str] = dict(ENV_IDS)
+DEFAULT_ENV_IDS: dict[str, str] = env_ids()
 """Condition name -> Gymnasium env id; a suite's ``env_ids`` adds or overrides entries."""
 
 START_METHODS: tuple[str, ...] = ("spawn", "forkserver")
@@ -69,17 +69,10 @@ def _json_mapping(where: str, value: Any) -> dict[str, Any]:
         return {}
     if not isinstance(value, Mapping):
         raise ConfigError(f"{where}: expected a mapping, got {type(value).__name__} {value!r}")
-    out = copy.deepcopy(dict(value))
-    for k in out:
+    for k in value:
         if not isinstance(k, str):
             raise ConfigError(f"{where}: keys must be strings, got {k!r}")
-    try:
-        json.dumps(out, allow_nan=False)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(
-            f"{where}: values must be JSON-compatible (numbers, strings, lists, mappings): {exc}"
-        ) from exc
-    return out
+    return check_json(where, dict(value))
 
 
 def check_label(where: str, label: str) -> str:
@@ -304,6 +297,34 @@ def builtin_suites() -> dict[str, Path]:
 
     root = Path(str(files("vicbench.configs"))) / "suites"
     return {p.stem: p for p in sorted(root.glob("*.yaml"))}
+
+
+def builtin_sweeps() -> dict[str, Path]:
+    """Sweeps shipped with the package (``vicbench/configs/sweeps/*.yaml``), by name."""
+    from importlib.resources import files
+
+    root = Path(str(files("vicbench.configs"))) / "sweeps"
+    return {p.stem: p for p in sorted(root.glob("*.yaml"))}
+
+
+def is_bare_name(path_or_name: str | Path) -> bool:
+    """A name (no suffix, no folder): ``"default"``, not ``"./default"`` or ``"x.yaml"``."""
+    text = str(path_or_name)
+    return isinstance(path_or_name, str) and Path(text).suffix == "" and "/" not in text and "\\" not in text
+
+
+def changed_from_builtin(suite: SuiteConfig) -> list[str]:
+    """Fields (other than the result-neutral ones) in which ``suite`` differs from the built-in suite of its name.
+
+    Empty when there is no built-in of that name. ``vicbench run --seeds 1`` runs the ``default`` suite with
+    one field changed; the report's title says so.
+    """
+    path = builtin_suites().get(suite.name)
+    if path is None:
+        return []
+    builtin = load_suite(path).to_dict()
+    neutral = {"workers", "start_method", "figures", "description"}
+    return [k for k, v in suite.to_dict().items() if k not in neutral and builtin.get(k) != v]
 
 
 def builtin_suite_path(name: str) -> Path:
