@@ -34,7 +34,7 @@ from vicbench.benchmark.suite import PolicySpec, SuiteConfig
 from vicbench.io_atomic import to_jsonable
 from vicbench.optimize import StiffnessQPParams
 from vicbench.tuning.heldout import GAIN_GOAL, condition_stats
-from vicbench.tuning.study import params_digest
+from vicbench.tuning.space import params_digest
 
 PAPER = StiffnessQPParams()
 AXES = "xyz"

@@ -145,6 +145,13 @@ COMMANDS: dict[str, Exercise] = {
     "python experiments/teaching_sensitivity.py --out runs/teaching_sensitivity --draws 4 --rel 1e-12 1e-9": Exercise(
         "elsewhere", note="test_teach_learn_and_plot_the_reference (one demonstration, one draw)"
     ),
+    "vicbench tune --policy OS --condition random --trials 12 --seeds 4 --out runs/tune_os --episode-seconds 20 "
+    "--workers 2": Exercise(
+        "elsewhere", note="test_tuning.py::test_tune_end_to_end_... (3 trials of one 2 s episode, 1 held-out seed)"
+    ),
+    "vicbench tune --policy press_harder.py:PressHarder --condition nominal --trials 12 --seeds 2 --out runs/tune_ph": (
+        Exercise("elsewhere", note="test_tuning.py::test_the_plugin_example_of_the_docs_tunes (2 trials, 2 s)")
+    ),
     (
         "vicbench train --algo sac --condition random --steps 30000 --seed 0 --envs 2 --out runs/rl_ship "
         "--eval-every 6000 --eval-episodes 1 --eval-conditions nominal,disturbed --checkpoint-every 3000"

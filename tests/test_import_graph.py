@@ -30,6 +30,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("teaching", "policies"),
     ("rl",),
     ("benchmark",),
+    ("tuning",),
     ("cli",),
 )
 """The layers, bottom first: a module may import from its own unit and from units of lower layers only."""

@@ -25,6 +25,12 @@ TINY = ["--seeds", "1", "--episode-seconds", "2.0", "--no-progress"]
 """2 s episodes: contact starts at about 1.47 s, so every trial has contact ticks to score."""
 
 
+def _documented(prefix: str) -> list[str]:
+    """The arguments of the ``vicbench tune`` command of docs/tuning.md starting with ``prefix``."""
+    (line,) = [ln for ln in (ROOT / "docs/tuning.md").read_text().splitlines() if ln.startswith(prefix)]
+    return line.split()[1:]
+
+
 def _trials(out: Path) -> list[dict[str, str]]:
     with (out / "trials.csv").open(newline="") as fh:
         return list(csv.DictReader(fh))
@@ -171,14 +177,17 @@ def test_the_cli_refuses_bad_input_with_one_clear_line(tmp_path: Path, capsys: p
 
 
 def test_tune_end_to_end_writes_the_outputs_and_best_params_feed_a_suite(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from vicbench.benchmark import load_suite, read_episodes_csv, run_suite
     from vicbench.benchmark.report import read_config
 
-    out = tmp_path / "tune"
-    args = ["tune", "--trials", "3", "--out", str(out), "--held-out", "1", "--params", "Q_z,R_z", *TINY]
-    assert main(args) == 0
+    """The documented command, cheaper: 3 trials of one 2 s episode, Q_z and R_z only, 1 held-out seed."""
+    monkeypatch.chdir(tmp_path)
+    args = _documented("vicbench tune --policy OS")
+    out = tmp_path / args[args.index("--out") + 1]
+    cheap = ["--trials", "3", "--held-out", "1", "--params", "Q_z,R_z", "--workers", "1", *TINY]
+    assert main([*args, *cheap]) == 0
     printed = capsys.readouterr()
     rows = _trials(out)
     assert [r["number"] for r in rows] == ["0", "1", "2"] and {r["state"] for r in rows} == {"COMPLETE"}
@@ -247,16 +256,19 @@ def test_a_trial_left_running_is_finished_with_the_parameters_it_drew(tmp_path: 
     assert [r["state"] for r in rows] == ["COMPLETE", "COMPLETE"] and float(rows[1]["R_z"]) == drawn
 
 
-def test_the_plugin_example_of_the_docs_tunes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_plugin_example_of_the_docs_tunes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The documented plug-in file and command (2 trials of one 2 s episode, no held-out comparison)."""
     text = (ROOT / "docs/tuning.md").read_text()
-    match = re.search(r"<!-- plugin-example: (\S+) -->\n```python\n(.*?)```", text, flags=re.DOTALL)
-    assert match, "docs/tuning.md lost its plug-in example"
-    path = tmp_path / match.group(1)
-    path.write_text(match.group(2))
-    out = tmp_path / "tune"
-    policy = f"{path}:PressHarder"
-    args = ["tune", "--policy", policy, "--condition", "nominal", "--trials", "2", "--out", str(out), "--no-heldout"]
-    assert main([*args, *(a for a in TINY if a != "--no-progress")]) == 0  # with the progress bar
+    match = re.search(r"<!-- plugin-example: (\S+) -->\n```python\n# (\S+)\n(.*?)```", text, flags=re.DOTALL)
+    assert match and match.group(1) == match.group(2), "docs/tuning.md lost its plug-in example"
+    (tmp_path / match.group(1)).write_text(match.group(3))
+    monkeypatch.chdir(tmp_path)
+    args = _documented("vicbench tune --policy press_harder.py:PressHarder")
+    out = tmp_path / args[args.index("--out") + 1]
+    cheap = ["--trials", "2", "--seeds", "1", "--episode-seconds", "2.0", "--no-heldout"]
+    assert main([*args, *cheap]) == 0  # with the progress bar
     bar = capsys.readouterr().err
     assert "trials:" in bar and re.search(r"best [0-9.]+ \(#[01]\)", bar), bar[-500:]
     rows = _trials(out)

@@ -24,6 +24,7 @@ from vicbench.benchmark.suite import DEFAULT_ENV_IDS, PolicySpec, SuiteConfig, b
 from vicbench.io_atomic import atomic_write_text, to_jsonable
 from vicbench.policies.registry import policy_label
 from vicbench.tuning.config import TuneConfig
+from vicbench.tuning.space import params_digest
 
 __all__ = ["HELDOUT_CONDITIONS", "PER_DISTURBANCE_SUITE", "HeldoutComparison", "compare", "condition_stats"]
 
@@ -99,8 +100,6 @@ def compare(
     log: Callable[[str], None] | None = None,
 ) -> HeldoutComparison:
     """Run and compare the policy's own parameters and ``best_params`` on the held-out seeds (module doc)."""
-    from vicbench.tuning.study import params_digest
-
     note = log or (lambda _msg: None)
     label = policy_label(config.policy)
     base = PolicySpec(config.policy, dict(config.policy_params), label=label)

@@ -9,15 +9,18 @@ A policy declares what may be tuned with the attribute
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from vicbench.errors import ConfigError
+from vicbench.io_atomic import to_jsonable
 from vicbench.policies.protocol import TUNABLE_ATTRIBUTE, TunableParameter
 from vicbench.policies.registry import _split_shield, resolve_policy
 
-__all__ = ["SearchSpace", "compose_params", "declared_parameters", "search_space"]
+__all__ = ["SearchSpace", "compose_params", "declared_parameters", "params_digest", "search_space"]
 
 
 def declared_parameters(policy: str) -> tuple[TunableParameter, ...]:
@@ -148,3 +151,8 @@ def compose_params(space: SearchSpace, values: Mapping[str, float], base: Mappin
             vec[p.index] = float(values[p.name]) if p.name in values else p.default
         out[key] = vec
     return {k: out[k] for k in sorted(out)}
+
+
+def params_digest(params: Mapping[str, Any]) -> str:
+    """12 hex digits naming a parameter mapping (the run folder of a trial or of a held-out policy)."""
+    return hashlib.sha256(json.dumps(to_jsonable(dict(params)), sort_keys=True).encode()).hexdigest()[:12]

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import hashlib
 import io
 import json
 import math
@@ -41,9 +40,9 @@ from vicbench.errors import ConfigError
 from vicbench.io_atomic import atomic_write_bytes, atomic_write_text, to_jsonable
 from vicbench.tuning.config import TuneConfig, tune_differences
 from vicbench.tuning.objective import TrialScore, score_trial
-from vicbench.tuning.space import SearchSpace, compose_params
+from vicbench.tuning.space import SearchSpace, compose_params, params_digest
 
-__all__ = ["STUDY_NAME", "TuneResult", "best_params_path", "params_digest", "run_tune"]
+__all__ = ["STUDY_NAME", "TuneResult", "best_params_path", "run_tune"]
 
 STUDY_NAME: str = "vicbench-tune"
 CONFIG_FILE = "tune.json"
@@ -57,11 +56,6 @@ def _optuna() -> Any:
         raise ConfigError("vicbench tune needs Optuna: pip install 'vicbench[tune]' (or optuna)") from exc
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     return optuna
-
-
-def params_digest(params: dict[str, Any]) -> str:
-    """12 hex digits naming a parameter mapping (the trial's run folder)."""
-    return hashlib.sha256(json.dumps(to_jsonable(params), sort_keys=True).encode()).hexdigest()[:12]
 
 
 def best_params_path(out: str | Path) -> Path:
