@@ -17,6 +17,8 @@ What a user calls is exported here; the modules hold the rest:
 * :mod:`~vicbench.policies.checked` - :class:`CheckedPolicy`, which turns misbehaviour into :class:`PolicyError`.
 * :mod:`~vicbench.policies.env_access` - what a policy may read from its environment.
 * :mod:`~vicbench.policies.shield` - :func:`shielded`, the passivity shield (``NAME+shield``).
+* :mod:`~vicbench.policies.shield_lower` - :func:`shielded_lower`, the shield that only lowers
+  stiffness (``NAME+shield-lower``).
 """
 
 from __future__ import annotations

@@ -171,20 +171,29 @@ def _unknown(name: object) -> ConfigError:
     )
 
 
-def _split_shield(name: str) -> tuple[str, bool]:
-    """``("RL", True)`` for ``"RL+shield"``: the base name and whether to wrap it in the passivity shield."""
+def _split_shield_mode(name: str) -> tuple[str, str]:
+    """``("RL", "+shield")`` for ``"RL+shield"``, ``("RL", "+shield-lower")`` for ``"RL+shield-lower"``, else ``(name, "")``."""
     from vicbench.policies.shield import SHIELD_SUFFIX
+    from vicbench.policies.shield_lower import SHIELD_LOWER_SUFFIX
 
-    if isinstance(name, str) and name.endswith(SHIELD_SUFFIX) and len(name) > len(SHIELD_SUFFIX):
-        return name[: -len(SHIELD_SUFFIX)], True
-    return name, False
+    for suffix in (SHIELD_SUFFIX, SHIELD_LOWER_SUFFIX):
+        if isinstance(name, str) and name.endswith(suffix) and len(name) > len(suffix):
+            return name[: -len(suffix)], suffix
+    return name, ""
+
+
+def _split_shield(name: str) -> tuple[str, bool]:
+    """``("RL", True)`` for ``"RL+shield"`` (or ``"RL+shield-lower"``): the base name and whether it is shielded."""
+    base, suffix = _split_shield_mode(name)
+    return base, bool(suffix)
 
 
 def resolve_policy(name: str) -> PolicyFactory:
     """The factory named by ``name`` (built-in, import path or entry point), without building it.
 
     ``NAME+shield`` resolves ``NAME`` and wraps what it builds in
-    :func:`vicbench.policies.shield.shielded`.
+    :func:`vicbench.policies.shield.shielded`; ``NAME+shield-lower`` in the lower-only shield
+    :func:`vicbench.policies.shield_lower.shielded_lower`.
 
     Raises:
         ConfigError: unknown name (listing built-ins and entry points), or an
@@ -192,14 +201,16 @@ def resolve_policy(name: str) -> PolicyFactory:
     """
     if not isinstance(name, str) or not name:
         raise _unknown(name)
-    base, shield = _split_shield(name)
-    if shield:
+    base, suffix = _split_shield_mode(name)
+    if suffix:
         inner = resolve_policy(base)
 
         def shielded_factory(env: Any, **params: Any) -> StiffnessPolicy:
-            from vicbench.policies.shield import shielded
+            from vicbench.policies.shield import SHIELD_SUFFIX, shielded
+            from vicbench.policies.shield_lower import shielded_lower
 
-            return shielded(inner(env, **params), env)
+            wrap = shielded if suffix == SHIELD_SUFFIX else shielded_lower
+            return wrap(inner(env, **params), env)
 
         return shielded_factory
     if name in BUILTIN_POLICIES:
@@ -250,9 +261,7 @@ def make_policy(name_or_path: str, env: Any, **params: Any) -> StiffnessPolicy:
 
 def policy_label(name: str) -> str:
     """Default display label of a policy name: built-in/entry-point names as is, the attribute of an import path."""
-    from vicbench.policies.shield import SHIELD_SUFFIX
-
-    base, shield = _split_shield(name)
+    base, suffix = _split_shield_mode(name)
     if _is_import_path(base):
         base = base.rpartition(":")[2].rpartition(".")[2]
-    return base + SHIELD_SUFFIX if shield else base
+    return base + suffix

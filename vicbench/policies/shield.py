@@ -251,6 +251,9 @@ class ShieldedPolicy:
     statistics prefixed ``inner_``.
     """
 
+    suffix: str = SHIELD_SUFFIX
+    """Appended to the wrapped policy's name (a subclass with another projection has its own)."""
+
     def __init__(
         self, policy: StiffnessPolicy, env: Any, reserve: float | None = None, mass: float = DEFAULT_MASS
     ) -> None:
@@ -269,7 +272,7 @@ class ShieldedPolicy:
         self.reserve = float(reserve)
         self.mass = float(mass)
         self._k_max = np.array(qp.k_max, dtype=np.float64)
-        self.name = f"{getattr(policy, 'name', type(policy).__name__)}{SHIELD_SUFFIX}"
+        self.name = f"{getattr(policy, 'name', type(policy).__name__)}{self.suffix}"
         self._clear()
 
     def _clear(self) -> None:
@@ -292,7 +295,7 @@ class ShieldedPolicy:
             raise PolicyError(f"shield: the wrapped policy returned {type(raw).__name__}, not numbers") from exc
         if proposal.shape != (3,) or not np.all(np.isfinite(proposal)):
             raise PolicyError(f"shield: the wrapped policy returned {proposal.tolist()!r}, not 3 finite numbers")
-        k = project_onto_tank_set(proposal, tank_row(obs, self.env, self.reserve, self.mass), self._k_max)
+        k = self._project(proposal, tank_row(obs, self.env, self.reserve, self.mass))
         self._decisions += 1
         if k is not proposal:
             change = float(np.linalg.norm(k - proposal))
@@ -301,6 +304,10 @@ class ShieldedPolicy:
                 self._sum_change += change
                 self._max_change = max(self._max_change, change)
         return k
+
+    def _project(self, proposal: np.ndarray, row: TankRow) -> np.ndarray:
+        """The proposal made to satisfy ``row`` (here: :func:`project_onto_tank_set`; ``proposal`` itself if it does)."""
+        return project_onto_tank_set(proposal, row, self._k_max)
 
     def episode_stats(self) -> dict[str, Any]:
         """How often and how much the shield changed the proposals this episode (and the inner stats)."""
