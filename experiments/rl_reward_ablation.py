@@ -111,12 +111,17 @@ def run_episode(
             break
     m = compute_metrics(env.unwrapped.episode_record())
     rl.close()
+    # the same episode's return had the stop term charged at most 100 decisions (train's default horizon)
+    cut = round(-terms["stop"] / weights.stop_penalty) if weights.stop_penalty > 0 else 0
+    capped = total - terms["stop"] - weights.stop_penalty * min(cut, 100)
     row = {
         "policy": name,
         "condition": condition,
         "seed": seed,
         "decisions": n,
         "return": total,
+        "return_stop_h100": capped,
+        "decisions_cut": cut,
         **{f"r_{k}": v for k, v in terms.items()},
         "force_rmse_z": float(m["force_rmse_z"]),
         "safety_stop": bool(m["safety_stop"]),
@@ -146,13 +151,15 @@ def main() -> None:
     )
     ap.add_argument("--stop-penalty", type=float, help="override RLRewardWeights.stop_penalty")
     ap.add_argument("--tank-penalty", type=float, help="override RLRewardWeights.tank_penalty")
+    ap.add_argument("--stop-horizon", type=int, help="override RLRewardWeights.stop_horizon")
     ap.add_argument("--out", type=Path, help="also write the result as JSON here")
     args = ap.parse_args()
     seconds = None if args.seconds <= 0 else args.seconds
     w = RLRewardWeights()
-    if args.stop_penalty is not None or args.tank_penalty is not None:
+    if args.stop_penalty is not None or args.tank_penalty is not None or args.stop_horizon is not None:
         w = RLRewardWeights(
             force_scale=w.force_scale,
+            stop_horizon=args.stop_horizon,
             tank_penalty=w.tank_penalty if args.tank_penalty is None else args.tank_penalty,
             stop_penalty=w.stop_penalty if args.stop_penalty is None else args.stop_penalty,
         )
@@ -166,7 +173,8 @@ def main() -> None:
             if name == "OS" and not stats:
                 stats = obs_stats(vectors)
             print(
-                f"{name:>18} seed {seed}: return {row['return']:10.2f} (force {row['r_force']:9.2f}, stiffness "
+                f"{name:>18} seed {seed}: return {row['return']:10.2f} [stop<=100: {row['return_stop_h100']:9.2f}] "
+                f"(force {row['r_force']:9.2f}, stiffness "
                 f"{row['r_stiffness']:8.2f}, tank {row['r_tank']:7.1f}, stop {row['r_stop']:8.1f}) "
                 f"F_z RMSE {row['force_rmse_z']:.2f} N, mean k_z {row['mean_k_z']:.0f}, "
                 f"T<eps ticks {row['tank_below_eps_steps']}, stop {row['safety_stop']}",

@@ -125,8 +125,9 @@ def test_other_algorithms_train_and_load(tmp_path, algo):
     out = tmp_path / algo
     args = _args(out, 64, "--eval-episodes", "1")
     args[args.index("sac")] = algo
-    if algo == "ppo":  # two environment processes (SubprocVecEnv)
+    if algo == "ppo":  # two environment processes (SubprocVecEnv), one rollout of 2 x 32 decisions
         args[args.index("--envs") + 1] = "2"
+        args += ["--n-steps", "32"]
     assert main(args) == 0
     meta = json.loads((out / "model.json").read_text())
     assert meta["algo"] == algo.upper() and meta["steps"] >= 64
@@ -159,3 +160,121 @@ def test_the_shipped_rl_policy_loads_and_acts():
             obs, _, terminated, truncated, _ = env.step(k)
             if terminated or truncated:
                 break
+
+
+def _ppo_cmd(out: Path, steps: int) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "vicbench.cli",
+        "train",
+        "--algo",
+        "ppo",
+        "--condition",
+        "random",
+        "--steps",
+        str(steps),
+        "--seed",
+        "1",
+        "--envs",
+        "1",
+        "--n-steps",
+        "250",
+        "--batch-size",
+        "50",
+        "--decision-every",
+        "5",
+        "--checkpoint-every",
+        "500",
+        "--eval-every",
+        "1000",
+        "--eval-episodes",
+        "1",
+        "--episode-seconds",
+        "1",
+        "--eval-seconds",
+        "0.2",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
+
+
+def test_a_killed_ppo_run_stops_at_the_requested_count_and_raising_steps_continues(tmp_path):
+    """Issue 22 item 5: killed at >= 1000 of 2000 and rerun, the run ends at num_timesteps 2000, not 3000."""
+    out = tmp_path / "ppo"
+    cmd = _ppo_cmd(out, 2000)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    state = out / "checkpoint" / "state.json"
+    deadline = time.monotonic() + 600
+    try:
+        while time.monotonic() < deadline and proc.poll() is None:
+            if state.is_file() and json.loads(state.read_text())["steps"] >= 1000:
+                break
+            time.sleep(0.1)
+        assert proc.poll() is None, "the run ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait(timeout=60)
+        proc.stderr.close()
+    killed_at = json.loads(state.read_text())["steps"]
+    assert 1000 <= killed_at < 2000 and killed_at % 250 == 0 and not (out / "model.zip").exists()
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    assert f"resumed at {killed_at}" in done.stdout and "trained 2000 decisions" in done.stdout
+    assert json.loads((out / "model.json").read_text())["steps"] == 2000
+    assert json.loads(state.read_text())["steps"] == 2000
+    assert sorted(os.listdir(out / "checkpoint")) == ["model-2000.zip", "state.json"]
+    assert sb3.PPO.load(str(out / "model.zip"), device="cpu").num_timesteps == 2000
+    assert sorted({int(r["steps"]) for r in _rows(out)}) == [1000, 2000]
+
+    # Raising --steps on the same --out continues from the checkpoint (not refused, not restarted).
+    more = subprocess.run(_ppo_cmd(out, 2600), capture_output=True, text=True, timeout=900)
+    assert more.returncode == 0, more.stderr
+    assert "resumed at 2000" in more.stdout and "trained 2600 decisions" in more.stdout
+    assert sb3.PPO.load(str(out / "model.zip"), device="cpu").num_timesteps == 2600
+    assert sorted({int(r["steps"]) for r in _rows(out)}) == [1000, 2000, 2600]
+    assert json.loads((out / "config.json").read_text())["steps"] == 2600
+    # ... and lowering it below what is trained is refused, naming the field.
+    less = subprocess.run(_ppo_cmd(out, 1500), capture_output=True, text=True, timeout=300)
+    assert less.returncode == 2 and "train.steps" in less.stderr and "2600" in less.stderr
+
+
+def test_ppo_stops_at_exactly_steps_when_they_are_not_a_whole_number_of_rollouts(tmp_path, capsys):
+    out = tmp_path / "ppo"
+    args = _args(out, 130, "--eval-episodes", "0", "--n-steps", "50", "--batch-size", "25")
+    args[args.index("sac")] = "ppo"
+    assert main(args) == 0
+    assert "trained 130 decisions" in capsys.readouterr().out
+    assert sb3.PPO.load(str(out / "model.zip"), device="cpu").num_timesteps == 130
+
+
+@pytest.mark.parametrize("envs", [1, 2, 3, 5])
+def test_default_ppo_settings_fit_the_rollout_for_any_number_of_envs(envs):
+    """No mini-batch warning from stable-baselines3 with the defaults (issue 22: 64 vs 2000 with --envs 2)."""
+    import warnings
+
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from vicbench.rl.train import _new_model
+
+    config = TrainConfig(algo="ppo", steps=envs * 10, envs=envs, episode_seconds=0.1)
+    vec = DummyVecEnv([lambda: make_rl_env("nominal", max_episode_seconds=0.1)] * envs)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model = _new_model(config, vec)
+    assert (model.n_steps * envs) % model.batch_size == 0 and model.batch_size == 64
+    vec.close()
+
+
+def test_train_config_errors_name_the_field():
+    from vicbench.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="train.batch_size"):
+        TrainConfig(algo="ppo", steps=300, envs=3, n_steps=100, batch_size=64)
+    with pytest.raises(ConfigError, match="train.steps"):
+        TrainConfig(algo="sac", steps=301, envs=2)
+    with pytest.raises(ConfigError, match="train.residual"):
+        TrainConfig(residual="HS")
+    old = TrainConfig.from_dict({"algo": "sac", "steps": 10})  # a config from before these fields
+    assert old.reward.stop_horizon == 100 and old.resume_key() == TrainConfig(steps=99).resume_key()

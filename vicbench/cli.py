@@ -11,7 +11,7 @@
     vicbench report RUN_DIR [--no-figures]
     vicbench learn DEMOS_DIR --out MODEL.npz [--config FIT.yaml] [--n-components K]
     vicbench teach --out DEMOS_DIR [--demos 3] [--seed S] [--overwrite]
-    vicbench train --algo sac|ppo|td3 --condition C --steps N --seed S --envs N --out DIR [...]
+    vicbench train --algo sac|ppo|td3 --condition C --steps N --seed S --envs N --out DIR [--residual OS] [...]
     vicbench list                      (policies, suites, conditions, metrics)
 
 Exit codes: 0 success; 1 some episodes failed (``run``); 2 a usage or
@@ -359,6 +359,11 @@ def _add_train_parser(sub: Any) -> None:
     tr.add_argument("--eval-seconds", type=float, help="cap evaluation episodes at this many seconds")
     tr.add_argument("--checkpoint-every", type=int, default=0, help="decisions between checkpoints (0: at the end)")
     tr.add_argument("--learning-starts", type=int, default=1000, help="random transitions before updates (sac/td3)")
+    tr.add_argument("--n-steps", type=int, default=1024, help="ppo: decisions per env per rollout (default: 1024)")
+    tr.add_argument("--batch-size", type=int, help="mini-batch (default: SB3's, 64 ppo / 256 sac, td3)")
+    tr.add_argument("--buffer-size", type=int, default=300_000, help="sac/td3 replay capacity (default: 300000)")
+    tr.add_argument("--residual", choices=["OS"], help="learn an offset added to this policy's stiffness")
+    tr.add_argument("--residual-scale", type=float, default=400.0, help="N/m of offset at |a| = 1 (default: 400)")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(func=_cmd_train)
 
@@ -381,6 +386,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
         eval_seconds=args.eval_seconds,
         checkpoint_every=args.checkpoint_every,
         learning_starts=args.learning_starts,
+        n_steps=args.n_steps,
+        batch_size=args.batch_size,
+        buffer_size=args.buffer_size,
+        residual=args.residual,
+        residual_scale=args.residual_scale,
     )
     command = "vicbench train " + " ".join(sys.argv[1:][1:] if sys.argv[1:2] == ["train"] else [])
     try:

@@ -9,10 +9,16 @@ from typing import Any
 from vicbench.errors import ConfigError
 from vicbench.rl.reward import RLRewardWeights
 
-__all__ = ["ALGOS", "EVAL_SEED_BASE", "TrainConfig"]
+__all__ = ["ALGOS", "EVAL_SEED_BASE", "RESIDUALS", "TrainConfig"]
 
 ALGOS: tuple[str, ...] = ("sac", "ppo", "td3")
 """Algorithms ``vicbench train`` runs (stable-baselines3 classes SAC, PPO, TD3)."""
+
+TRAIN_STOP_HORIZON: int = 100
+"""``vicbench train``'s default ``RLRewardWeights.stop_horizon``: 1 / (1 - 0.99), the learners' discount."""
+
+RESIDUALS: tuple[str, ...] = ("OS",)
+"""Base policies of a residual run (``vicbench train --residual OS``)."""
 
 EVAL_SEED_BASE: int = 1_000_000
 """Evaluation episodes use seeds ``EVAL_SEED_BASE + i``, never seen in training (training seeds are small)."""
@@ -43,7 +49,18 @@ class TrainConfig:
         checkpoint_every: decisions between checkpoints (0: only at the end).
         net_arch: hidden layer sizes of the actor and critic networks.
         learning_starts: transitions collected before the first update (off-policy algorithms).
-        reward: reward weights (:class:`RLRewardWeights`).
+        reward: reward weights (:class:`RLRewardWeights`; default with ``stop_horizon`` =
+            :data:`TRAIN_STOP_HORIZON`).
+        n_steps: PPO: decisions per environment per rollout (the rollout is ``n_steps * envs``).
+        batch_size: mini-batch size (None: stable-baselines3's default, 64 for PPO, 256 for SAC
+            and TD3); for PPO it must divide the rollout ``n_steps * envs``.
+        buffer_size: SAC/TD3: replay buffer capacity in transitions (independent of ``steps``, so a
+            run whose ``steps`` is raised keeps the same algorithm).
+        residual: ``None`` (the action is the stiffness) or the name of a base policy (:data:`RESIDUALS`):
+            the action is an offset added to the base policy's stiffness, clipped to the bounds.
+        residual_scale: N/m of offset at ``|a| = 1`` (residual runs only).
+
+    ``steps`` is the only field a rerun on the same run directory may change (it continues training).
     """
 
     algo: str = "sac"
@@ -60,7 +77,12 @@ class TrainConfig:
     checkpoint_every: int = 0
     net_arch: tuple[int, ...] = (128, 128)
     learning_starts: int = 1000
-    reward: RLRewardWeights = field(default_factory=RLRewardWeights)
+    reward: RLRewardWeights = field(default_factory=lambda: RLRewardWeights(stop_horizon=TRAIN_STOP_HORIZON))
+    n_steps: int = 1024
+    batch_size: int | None = None
+    buffer_size: int = 300_000
+    residual: str | None = None
+    residual_scale: float = 400.0
 
     def __post_init__(self) -> None:
         from vicbench.rl.wrappers import RL_CONDITIONS
@@ -79,6 +101,26 @@ class TrainConfig:
         _int("eval_episodes", self.eval_episodes, 0, 1000)
         _int("checkpoint_every", self.checkpoint_every, 0, 10**9)
         _int("learning_starts", self.learning_starts, 0, 10**9)
+        _int("n_steps", self.n_steps, 2, 10**6)
+        if self.batch_size is not None:
+            _int("batch_size", self.batch_size, 2, 10**6)
+        _int("buffer_size", self.buffer_size, 100, 10**8)
+        if self.steps % self.envs:
+            raise ConfigError(
+                f"train.steps: {self.steps} is not a multiple of train.envs = {self.envs} (every environment "
+                f"step adds {self.envs} decisions); use {self.steps - self.steps % self.envs or self.envs}"
+            )
+        if self.algo == "ppo" and (self.n_steps * self.envs) % self.mini_batch:
+            raise ConfigError(
+                f"train.batch_size: {self.mini_batch} does not divide the PPO rollout n_steps x envs = "
+                f"{self.n_steps} x {self.envs} = {self.n_steps * self.envs}"
+            )
+        if self.residual is not None and self.residual not in RESIDUALS:
+            raise ConfigError(f"train.residual: expected one of {RESIDUALS} or None, got {self.residual!r}")
+        rs = self.residual_scale
+        if isinstance(rs, bool) or not isinstance(rs, (int, float)) or not 0.0 < rs <= 1e4:
+            raise ConfigError(f"train.residual_scale: expected N/m in (0, 10000], got {rs!r}")
+        object.__setattr__(self, "residual_scale", float(rs))
         for name in ("episode_seconds", "eval_seconds"):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v <= 3600.0):
@@ -98,9 +140,25 @@ class TrainConfig:
     def env_kwargs(self, episode_seconds: float | None) -> dict[str, Any]:
         """``make_rl_env`` keyword arguments (besides the condition)."""
         kw: dict[str, Any] = {"decision_every": self.decision_every, "reward": self.reward}
+        if self.residual is not None:
+            kw["residual"] = self.residual
+            kw["residual_scale"] = self.residual_scale
         if episode_seconds is not None:
             kw["max_episode_seconds"] = float(episode_seconds)
         return kw
+
+    @property
+    def mini_batch(self) -> int:
+        """The mini-batch size used: ``batch_size``, or stable-baselines3's default for ``algo``."""
+        if self.batch_size is not None:
+            return self.batch_size
+        return {"ppo": 64, "sac": 256, "td3": 256}[self.algo]
+
+    def resume_key(self) -> dict[str, Any]:
+        """:meth:`to_dict` without ``steps``: what a rerun on the same run directory must repeat."""
+        d = self.to_dict()
+        del d["steps"]
+        return d
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready mapping (round-trips through :meth:`from_dict`)."""

@@ -12,7 +12,7 @@ import numpy as np
 from vicbench.errors import ConfigError
 from vicbench.policies.env_access import action_bounds
 from vicbench.policies.protocol import Observation, StiffnessPolicyBase
-from vicbench.rl.wrappers import rl_observation_vector
+from vicbench.rl.wrappers import residual_stiffness, residual_vector, rl_observation_vector
 
 ALGORITHMS = ("PPO", "SAC", "TD3", "A2C", "DDPG")
 
@@ -101,14 +101,51 @@ class TrainedPolicy(StiffnessPolicyBase):
         self._inner = SB3Policy(env, p, algo=str(meta["algo"]), deterministic=deterministic)
         self._count = 0
         self._k = np.zeros(3)
+        cfg = meta["train_config"]
+        self.residual: str | None = cfg.get("residual")
+        self._base: Any = None
+        if self.residual is not None:
+            from vicbench.policies import make_policy
+
+            # the base policy as it ran in training: this env's QP parameters, the model's decision period
+            view = _DecisionView(env, float(getattr(env.unwrapped, "control_dt", 0.0)) * self.hold)
+            self._base = make_policy(self.residual, view)
+            self._scale = float(cfg.get("residual_scale", 400.0))
+            self._low, self._high = action_bounds(env)
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new decision cycle."""
         self._count = 0
+        if self._base is not None:
+            self._base.reset(seed=seed)
 
     def act(self, obs: Observation) -> np.ndarray:
         """The model's stiffness, recomputed every ``hold`` calls and held in between."""
         if self._count % self.hold == 0:
-            self._k = self._inner.act(obs)
+            if self._base is None:
+                self._k = self._inner.act(obs)
+            else:
+                k_base = np.asarray(self._base.act(obs), dtype=np.float64)
+                action, _ = self._inner.model.predict(
+                    residual_vector(obs, k_base), deterministic=self._inner.deterministic
+                )
+                self._k = residual_stiffness(k_base, action, self._scale, self._low, self._high)
         self._count += 1
         return self._k.copy()
+
+
+class _DecisionView:
+    """An environment seen at another decision period: its ``params`` and ``action_space``, ``control_dt`` replaced.
+
+    A residual model's base policy (OS) ran at the model's decision period in training; in a benchmark env
+    that decides more often it must solve the same QP (its ``h`` is the decision period).
+    """
+
+    def __init__(self, env: Any, control_dt: float) -> None:
+        self.params = env.unwrapped.params
+        self.action_space = env.unwrapped.action_space
+        self.control_dt = control_dt
+
+    @property
+    def unwrapped(self) -> _DecisionView:
+        return self

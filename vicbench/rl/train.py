@@ -14,6 +14,12 @@ A resumed run continues from the last checkpoint (model, optimiser and replay
 buffer); it is a valid continuation, not bit-identical to an uninterrupted run
 (the environments restart their episodes). Evaluation rows written after the
 checkpoint by the killed run are dropped, so no row mixes two histories.
+
+A run stops at exactly ``steps`` decisions (``num_timesteps``), resumed or not:
+checkpoints and evaluations happen between rollouts (where the model, its step
+count and its replay buffer agree), and PPO's last rollout is cut at ``steps``
+(a cut rollout is not trained on). ``steps`` is the only setting a rerun may
+change: raising it on the same ``OUT`` continues training from the checkpoint.
 """
 
 from __future__ import annotations
@@ -88,14 +94,14 @@ def _new_model(config: TrainConfig, vec: Any) -> Any:
     cls = getattr(sb3, _ALGO_CLASS[config.algo])
     kwargs: dict[str, Any] = {"seed": config.seed, "device": "cpu", "verbose": 0}
     arch = list(config.net_arch)
+    kwargs["batch_size"] = config.mini_batch
     if config.algo == "ppo":
         kwargs["policy_kwargs"] = {"net_arch": {"pi": arch, "vf": arch}}
-        kwargs["n_steps"] = max(16, min(2048, config.steps // config.envs))
-        kwargs["batch_size"] = min(64, kwargs["n_steps"] * config.envs)
+        kwargs["n_steps"] = config.n_steps  # the rollout n_steps * envs is a multiple of batch_size (TrainConfig)
     else:
         kwargs["policy_kwargs"] = {"net_arch": arch}
-        kwargs["buffer_size"] = max(1000, min(config.steps, 1_000_000))
-        kwargs["learning_starts"] = min(config.learning_starts, max(config.steps - 1, 0))
+        kwargs["buffer_size"] = config.buffer_size
+        kwargs["learning_starts"] = config.learning_starts
     return cls("MlpPolicy", vec, **kwargs)
 
 
@@ -232,20 +238,30 @@ def _callback(run: _Run) -> Any:
             self.next_eval = (n // c.eval_every + 1) * c.eval_every if c.eval_every else math.inf
             self.next_ckpt = (n // c.checkpoint_every + 1) * c.checkpoint_every if c.checkpoint_every else math.inf
 
-        def _on_step(self) -> bool:
+        def _on_rollout_start(self) -> None:
+            # Between two rollouts every collected transition has been trained on (PPO) or stored in the
+            # replay buffer (SAC/TD3): the model, its num_timesteps and the buffer agree, so a checkpoint here
+            # resumes exactly where it was taken, and an evaluation here scores what was trained so far.
             n = self.model.num_timesteps
-            if run.bar is not None:
-                run.bar.update(n - run.bar.n)
-            if n >= c.steps:  # the last update comes after this call: evaluate and save after learn()
-                return True
+            if n >= c.steps:  # the final evaluation and checkpoint come after learn()
+                return
             if n >= self.next_eval:
                 summary = run.evaluate(self.model)
                 if run.bar is not None and summary:
                     run.bar.set_postfix(rmse=f"{summary['force_rmse_z']:.2f}", ok=f"{summary['success_rate']:.2f}")
-                self.next_eval += c.eval_every
+                self.next_eval = (n // c.eval_every + 1) * c.eval_every
             if n >= self.next_ckpt:
                 run.checkpoint(self.model)
-                self.next_ckpt += c.checkpoint_every
+                self.next_ckpt = (n // c.checkpoint_every + 1) * c.checkpoint_every
+
+        def _on_step(self) -> bool:
+            n = self.model.num_timesteps
+            if run.bar is not None:
+                run.bar.update(n - run.bar.n)
+            if n >= c.steps and c.algo == "ppo":
+                # Stop at exactly `steps` decisions: a rollout cut short here is not trained on (PPO
+                # trains on whole rollouts only); a rollout that ends here still gets its update.
+                return int(self.locals.get("n_steps", 0)) + 1 >= int(self.locals.get("n_rollout_steps", 0))
             return True
 
     return Periodic()
@@ -265,20 +281,25 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
     cfg_path = out / "config.json"
     if cfg_path.is_file():
         try:
-            saved = json.loads(cfg_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
+            saved = TrainConfig.from_dict(json.loads(cfg_path.read_text(encoding="utf-8"))).resume_key()
+        except (OSError, json.JSONDecodeError, ConfigError, TypeError) as exc:
             raise ConfigError(f"train: cannot read {str(cfg_path)!r} ({exc})") from exc
-        if saved != config.to_dict():
-            diff = sorted(k for k in set(saved) | set(config.to_dict()) if saved.get(k) != config.to_dict().get(k))
+        mine = config.resume_key()
+        if saved != mine:
+            diff = sorted(k for k in set(saved) | set(mine) if saved.get(k) != mine.get(k))
             raise ConfigError(
                 f"train: {str(out)!r} holds a run with a different config (differs in {diff}); "
-                "use another --out or the same arguments to resume"
+                "use another --out, or the same arguments (--steps may be raised) to resume"
             )
-    else:
-        atomic_write_text(cfg_path, json.dumps(config.to_dict(), indent=2))
     torch.set_num_threads(1)
     run = _Run(config, out, progress)
     state = run.state()
+    if state is not None and int(state["steps"]) > config.steps:
+        raise ConfigError(
+            f"train.steps: {str(out)!r} is already trained to {int(state['steps'])} decisions; "
+            f"--steps {config.steps} cannot undo that (use --steps >= {int(state['steps'])} or another --out)"
+        )
+    atomic_write_text(cfg_path, json.dumps(config.to_dict(), indent=2))
     vec = _vec_env(config)
     try:
         cls = getattr(sb3, _ALGO_CLASS[config.algo])
@@ -324,7 +345,12 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
         "env_params": _params_dict(probe.unwrapped.params),
         "reward": config.reward.to_dict(),
         "obs_scales": dict(OBS_SCALES),
-        "action_map": "k = k_min + (a + 1) / 2 (k_max - k_min), a in [-1, 1]^3",
+        "action_map": (
+            "k = k_min + (a + 1) / 2 (k_max - k_min), a in [-1, 1]^3"
+            if config.residual is None
+            else f"k = clip(k_{config.residual} + {config.residual_scale:g} a, k_min, k_max), a in [-1, 1]^3"
+        ),
+        "residual": config.residual,
         "versions": _versions(),
         "steps": int(model.num_timesteps),
         "hours_of_experience": int(model.num_timesteps) * run.control_dt / 3600.0,
