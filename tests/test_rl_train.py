@@ -270,11 +270,11 @@ def test_default_ppo_settings_fit_the_rollout_for_any_number_of_envs(envs):
 def test_train_config_errors_name_the_field():
     from vicbench.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="train.batch_size"):
+    with pytest.raises(ConfigError, match=r"train\.batch_size"):
         TrainConfig(algo="ppo", steps=300, envs=3, n_steps=100, batch_size=64)
-    with pytest.raises(ConfigError, match="train.steps"):
+    with pytest.raises(ConfigError, match=r"train\.steps"):
         TrainConfig(algo="sac", steps=301, envs=2)
-    with pytest.raises(ConfigError, match="train.residual"):
+    with pytest.raises(ConfigError, match=r"train\.residual"):
         TrainConfig(residual="HS")
     old = TrainConfig.from_dict({"algo": "sac", "steps": 10})  # a config from before these fields
     assert old.reward.stop_horizon == 100 and old.resume_key() == TrainConfig(steps=99).resume_key()

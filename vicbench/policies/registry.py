@@ -172,7 +172,10 @@ def _unknown(name: object) -> ConfigError:
 
 
 def _split_shield_mode(name: str) -> tuple[str, str]:
-    """``("RL", "+shield")`` for ``"RL+shield"``, ``("RL", "+shield-lower")`` for ``"RL+shield-lower"``, else ``(name, "")``."""
+    """``("RL", "+shield")`` for ``"RL+shield"``, ``("RL", "+shield-lower")`` for ``"RL+shield-lower"``.
+
+    Any other name: ``(name, "")``.
+    """
     from vicbench.policies.shield import SHIELD_SUFFIX
     from vicbench.policies.shield_lower import SHIELD_LOWER_SUFFIX
 

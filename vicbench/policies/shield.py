@@ -306,7 +306,7 @@ class ShieldedPolicy:
         return k
 
     def _project(self, proposal: np.ndarray, row: TankRow) -> np.ndarray:
-        """The proposal made to satisfy ``row`` (here: :func:`project_onto_tank_set`; ``proposal`` itself if it does)."""
+        """The proposal made to satisfy ``row``: :func:`project_onto_tank_set` (``proposal`` itself if it does)."""
         return project_onto_tank_set(proposal, row, self._k_max)
 
     def episode_stats(self) -> dict[str, Any]:
