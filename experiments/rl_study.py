@@ -1,21 +1,25 @@
-"""Sample efficiency of RL against the paper's optimised stiffness, and the REPORT section on RL and the shield.
+"""RL at scale (issue 22): learning curves over seeds, the hours to match LS and OS, and the benchmark table.
 
-Part 1, the learning curve: reads a ``vicbench train`` run directory (its
-``evaluations.csv``: held-out seeds, evaluated every ``--eval-every``
-decisions) and runs LS, HS and OS on the same conditions, seeds and episode
-settings, as reference lines. Writes ``OUT/learning_curve.csv`` and
-``OUT/learning_curve.png`` (evaluation force RMSE, success rate and safety
-stops against hours of simulated robot experience) and states the experience
-RL needed to match OS, or that it did not within the budget. RL matches OS at
-an evaluation where its mean force RMSE is at most OS's, its success rate at
-least OS's and it has no more safety stops.
+Reads the curve CSVs of ``experiments/rl_long_runs.py`` (``--curves-dir``,
+files ``rl_curve_*.csv``, one per run: :data:`vicbench.rl.curves.CURVE_COLUMNS`),
+runs LS, OS and HS on the same held-out seeds, conditions and episode length
+as the runs' evaluations (cached in ``--curves-dir/rl_references.json``), and
+writes:
 
-Part 2, the comparison (``--bench-out``): the benchmark runs RL (the model of
-the run), RL+shield, OS, LS and HS on the nominal task, the paper's disturbed
-program and random programs, same seeds and metrics as ``vicbench run``, and
-writes ``experiments/REPORT_rl.md``.
+* the figure (``--figure``): per condition, force RMSE z, success rate and
+  safety stops against hours of simulated robot experience, the mean over
+  seeds with a min-max band, LS and OS as dashed lines;
+* the hours-to-match table: for each algorithm, the first evaluation at which
+  its mean-over-seeds nominal F_z RMSE is at most LS's (OS's), or "not within
+  N h" (N: the experience every seed of it reached);
+* optionally (``--ablation``) the reward/observation ablation of
+  ``experiments/rl_reward_ablation.py`` and (``--bench-model``) the benchmark:
+  RL (that model), RL+shield, RL+shield-lower, OS, LS, HS on nominal, the
+  paper's disturbed program and random programs, and the shield against the
+  tank-draining adversary.
 
-    python experiments/rl_study.py --run runs/rl_ship [--out runs/rl_study] [--bench-out runs/rl_bench]
+    python experiments/rl_study.py [--curves-dir experiments] [--report experiments/REPORT_rl.md] \\
+        [--ablation runs/ablation_nominal.json ...] [--bench-model runs/rl_long/ppo-s0/model.zip --bench-out DIR]
 
 Ends with one line ``RESULT {json}``.
 """
@@ -23,7 +27,6 @@ Ends with one line ``RESULT {json}``.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 from pathlib import Path
@@ -32,94 +35,190 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from vicbench.io_atomic import atomic_write_text
 from vicbench.metrics import compute_metrics
 from vicbench.policies import make_policy
 from vicbench.rl import RL_CONDITIONS
-from vicbench.rl.train import load_model_config
+from vicbench.rl.config import EVAL_SEED_BASE
+from vicbench.rl.curves import first_reaching, read_curve, run_label
 
 REFERENCES = ("OS", "LS", "HS")
+METRICS = (("force_rmse_z", "force RMSE z [N]"), ("success_rate", "success rate"), ("safety_stops", "safety stops"))
 
 
-def _read_curve(run: Path) -> dict[str, list[dict[str, Any]]]:
-    with (run / "evaluations.csv").open(newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    by_step: dict[int, list[dict[str, Any]]] = {}
-    for r in rows:
-        by_step.setdefault(int(r["steps"]), []).append(r)
-    points = []
-    for steps in sorted(by_step):
-        group = by_step[steps]
-        rmse = [float(r["force_rmse_z"]) for r in group if not math.isnan(float(r["force_rmse_z"]))]
-        points.append(
-            {
-                "steps": steps,
-                "hours": float(group[0]["hours"]),
-                "force_rmse_z": float(np.mean(rmse)) if rmse else math.nan,
-                "success_rate": float(np.mean([r["success"] == "True" for r in group])),
-                "safety_stops": int(sum(r["safety_stop"] == "True" for r in group)),
-                "episodes": len(group),
-            }
-        )
-    return {"points": points, "rows": rows}
-
-
-def _reference(name: str, conditions: list[str], seeds: list[int], env_kwargs: dict[str, Any]) -> dict[str, Any]:
-    rmse, success, stops = [], [], 0
-    for condition in conditions:
-        env = gym.make(RL_CONDITIONS[condition], **env_kwargs)
-        policy = make_policy(name, env)
-        for seed in seeds:
-            obs, _ = env.reset(seed=seed)
-            policy.reset(seed=seed)
-            while True:
-                obs, _, terminated, truncated, _ = env.step(policy.act(obs))
-                if terminated or truncated:
-                    break
-            m = compute_metrics(env.unwrapped.episode_record())
-            if not math.isnan(float(m["force_rmse_z"])):
-                rmse.append(float(m["force_rmse_z"]))
-            success.append(bool(m["success"]))
-            stops += bool(m["safety_stop"])
-        env.close()
+def _reference(name: str, condition: str, seeds: list[int], env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``name`` on ``condition`` x ``seeds``: the curve's metrics (same definitions as an evaluation)."""
+    rmse, success, stops, tank = [], [], 0, []
+    env = gym.make(RL_CONDITIONS[condition], **env_kwargs)
+    policy = make_policy(name, env)
+    for seed in seeds:
+        obs, _ = env.reset(seed=seed)
+        policy.reset(seed=seed)
+        while True:
+            obs, _, terminated, truncated, _ = env.step(policy.act(obs))
+            if terminated or truncated:
+                break
+        m = compute_metrics(env.unwrapped.episode_record())
+        if not math.isnan(float(m["force_rmse_z"])):
+            rmse.append(float(m["force_rmse_z"]))
+        success.append(bool(m["success"]))
+        stops += bool(m["safety_stop"])
+        tank.append(float(m["tank_min"]))
+    env.close()
     return {
         "force_rmse_z": float(np.mean(rmse)) if rmse else math.nan,
         "success_rate": float(np.mean(success)),
         "safety_stops": stops,
+        "tank_min": float(np.mean(tank)),
     }
 
 
-def _matches(point: dict[str, Any], os_ref: dict[str, Any]) -> bool:
-    return (
-        point["force_rmse_z"] <= os_ref["force_rmse_z"]
-        and point["success_rate"] >= os_ref["success_rate"]
-        and point["safety_stops"] <= os_ref["safety_stops"]
-    )
+def references(cache: Path, conditions: list[str], episodes: int, eval_seconds: float | None) -> dict[str, Any]:
+    """LS, OS, HS per condition on the evaluation episodes (read from ``cache`` when its settings match)."""
+    key = {"conditions": conditions, "episodes": episodes, "eval_seconds": eval_seconds, "decision_every": 20}
+    if cache.is_file():
+        data = json.loads(cache.read_text(encoding="utf-8"))
+        if data.get("key") == key:
+            return data["refs"]
+    env_kwargs: dict[str, Any] = {"decision_every": 20}
+    if eval_seconds is not None:
+        env_kwargs["max_episode_seconds"] = eval_seconds
+    seeds = [EVAL_SEED_BASE + i for i in range(episodes)]
+    refs = {n: {c: _reference(n, c, seeds, env_kwargs) for c in conditions} for n in REFERENCES}
+    atomic_write_text(cache, json.dumps({"key": key, "refs": refs}, indent=1))
+    return refs
 
 
-def _plot(points: list[dict[str, Any]], refs: dict[str, dict[str, Any]], path: Path) -> None:
+def _by_label(curves: list[list[dict[str, Any]]]) -> dict[str, dict[int, list[dict[str, Any]]]]:
+    """label -> seed -> rows."""
+    out: dict[str, dict[int, list[dict[str, Any]]]] = {}
+    for rows in curves:
+        if rows:
+            out.setdefault(run_label(rows[0]["algo"], rows[0]["variant"]), {})[rows[0]["seed"]] = rows
+    return out
+
+
+def _series(seeds: dict[int, list[dict[str, Any]]], condition: str, key: str) -> tuple[list[float], np.ndarray]:
+    """Hours and a (seeds x points) array of ``key`` at the evaluations every seed reached."""
+    per_seed = {
+        s: {r["decisions"]: r for r in rows if r["condition"] == condition} for s, rows in sorted(seeds.items())
+    }
+    common = sorted(set.intersection(*(set(d) for d in per_seed.values()))) if per_seed else []
+    hours = [next(iter(per_seed.values()))[n]["hours"] for n in common]
+    values = np.array([[float(d[n][key]) for n in common] for d in per_seed.values()], dtype=np.float64)
+    return hours, values
+
+
+def plot(labels: dict[str, dict[int, list[dict[str, Any]]]], refs: dict[str, Any], conditions: list[str], path: Path):
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    hours = [p["hours"] for p in points]
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    for ax, key, label in zip(
-        axes,
-        ("force_rmse_z", "success_rate", "safety_stops"),
-        ("force RMSE z [N]", "success rate", "safety stops"),
-        strict=True,
-    ):
-        ax.plot(hours, [p[key] for p in points], "o-", color="k", label="RL (SAC)")
-        for (name, ref), color in zip(refs.items(), ("tab:green", "tab:blue", "tab:red"), strict=True):
-            ax.axhline(ref[key], color=color, ls="--", label=name)
-        ax.set_xlabel("simulated robot experience [h]")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    fig, axes = plt.subplots(len(METRICS), len(conditions), figsize=(4.2 * len(conditions), 3.0 * len(METRICS)))
+    axes = np.atleast_2d(axes)
+    colors = ("k", "tab:purple", "tab:orange", "tab:cyan")
+    for j, condition in enumerate(conditions):
+        for i, (key, label) in enumerate(METRICS):
+            ax = axes[i, j]
+            for (name, seeds), color in zip(labels.items(), colors, strict=False):
+                hours, v = _series(seeds, condition, key)
+                if not hours:
+                    continue
+                ax.plot(hours, np.nanmean(v, axis=0), "o-", ms=3, color=color, label=f"{name} ({len(seeds)} seeds)")
+                ax.fill_between(hours, np.nanmin(v, axis=0), np.nanmax(v, axis=0), color=color, alpha=0.2)
+            for ref, color in (("OS", "tab:green"), ("LS", "tab:blue")):
+                ax.axhline(refs[ref][condition][key], color=color, ls="--", label=ref)
+            ax.set_title(f"{condition}: {label}", fontsize=9)
+            ax.set_xlabel("simulated robot experience [h]")
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def hours_table(labels: dict[str, dict[int, list[dict[str, Any]]]], refs: dict[str, Any]) -> tuple[str, dict]:
+    """The hours-to-match table (markdown) and its values."""
+    lines = [
+        "| algorithm | seeds | experience reached [h] | decisions | first h at LS's nominal F_z RMSE | "
+        "first h at OS's | final nominal F_z RMSE [N] (mean, min-max over seeds) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    values: dict[str, Any] = {}
+    for name, seeds in labels.items():
+        hours, v = _series(seeds, "nominal", "force_rmse_z")
+        if not hours:
+            continue
+        mean = np.nanmean(v, axis=0)
+        reached = hours[-1]
+        decisions = min(max(r["decisions"] for r in rows) for rows in seeds.values())
+        hit = {ref: first_reaching(hours, mean.tolist(), refs[ref]["nominal"]["force_rmse_z"]) for ref in ("LS", "OS")}
+        cell = {ref: (f"{h:.3f}" if h is not None else f"not within {reached:.3f} h") for ref, h in hit.items()}
+        lines.append(
+            f"| {name} | {len(seeds)} | {reached:.3f} | {decisions} | {cell['LS']} | {cell['OS']} | "
+            f"{mean[-1]:.2f} ({np.nanmin(v[:, -1]):.2f}-{np.nanmax(v[:, -1]):.2f}) |"
+        )
+        values[name] = {"hours_reached": reached, "hours_to_LS": hit["LS"], "hours_to_OS": hit["OS"]}
+    return "\n".join(lines) + "\n", values
+
+
+def final_table(labels: dict[str, dict[int, list[dict[str, Any]]]], refs: dict[str, Any], conditions: list[str]) -> str:
+    """The last common evaluation of each algorithm per condition, with LS, OS, HS on the same episodes."""
+    lines = [
+        "| policy | condition | force RMSE z [N] | success rate | safety stops (per seed) | tank_min [J] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for condition in conditions:
+        for name, seeds in labels.items():
+            cells = []
+            for key in ("force_rmse_z", "success_rate", "safety_stops", "tank_min"):
+                _, v = _series(seeds, condition, key)
+                last = v[:, -1] if v.size else np.array([math.nan])
+                cells.append(f"{np.nanmean(last):.3g} ± {np.nanstd(last):.2g}")
+            lines.append(f"| {name} | {condition} | " + " | ".join(cells) + " |")
+        for ref in REFERENCES:
+            r = refs[ref][condition]
+            lines.append(
+                f"| {ref} | {condition} | {r['force_rmse_z']:.3g} | {r['success_rate']:.3g} | {r['safety_stops']} | "
+                f"{r['tank_min']:.4g} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def ablation_table(paths: list[Path]) -> str:
+    """The rows of ``experiments/rl_reward_ablation.py`` results (JSON)."""
+    lines = []
+    for path in paths:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        length = "full episodes" if data["seconds"] is None else f"first {data['seconds']:g} s"
+        lines += [
+            f"{data['condition']}, {length}, seed(s) {sorted({r['seed'] for r in data['rows']})}, weights "
+            f"{data['weights']}:",
+            "",
+            "| policy | return | return, stop term <= 100 decisions | force | stiffness | tank | stop | "
+            "F_z RMSE [N] | mean k_z [N/m] | ticks T < eps | safety stop |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in data["rows"]:
+            lines.append(
+                f"| {r['policy']} | {r['return']:.1f} | {r.get('return_stop_h100', math.nan):.1f} | "
+                f"{r['r_force']:.1f} | {r['r_stiffness']:.1f} | {r['r_tank']:.1f} | {r['r_stop']:.1f} | "
+                f"{r['force_rmse_z']:.2f} | {r['mean_k_z']:.0f} | {r['tank_below_eps_steps']} | {r['safety_stop']} |"
+            )
+        stats = data.get("obs_stats") or []
+        faint = [s["entry"] for s in stats if s["std"] < 0.02]
+        if stats:
+            lines += [
+                "",
+                f"Scaled RL observation over the OS episode: entries with std < 0.02: {faint or 'none'}; the tank "
+                f"entry (T / 5 J) spans {min(s['min'] for s in stats if s['entry'].startswith('tank')):.3f}-"
+                f"{max(s['max'] for s in stats if s['entry'].startswith('tank')):.3f}, so the margin T - eps near "
+                "eps = 0.4 J (the tank term's trigger) moves the entry by 2e-4 per mJ.",
+            ]
+        lines.append("")
+    return "\n".join(lines) + "\n"
 
 
 def _benchmark(model: Path, out: Path, seeds: int, workers: int, seconds: float | None) -> str:
@@ -127,10 +226,13 @@ def _benchmark(model: Path, out: Path, seeds: int, workers: int, seconds: float 
 
     suite = load_suite("default").replace(
         name="rl",
-        description="RL, RL+shield, OS, LS, HS on nominal, the paper's disturbed program and random programs.",
+        description=(
+            "RL, RL+shield, RL+shield-lower, OS, LS, HS on nominal, the paper's disturbed program and random programs."
+        ),
         policies=(
             PolicySpec("RL", {"path": str(model)}),
             PolicySpec("RL+shield", {"path": str(model)}),
+            PolicySpec("RL+shield-lower", {"path": str(model)}),
             PolicySpec("OS", {"solver": "exact"}),
             PolicySpec("LS"),
             PolicySpec("HS"),
@@ -222,96 +324,66 @@ def _adversary_table() -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--run", type=Path, required=True, help="a vicbench train run directory")
-    ap.add_argument("--out", type=Path, default=Path("runs/rl_study"))
-    ap.add_argument("--bench-out", type=Path, help="also run the RL/shield benchmark into this directory")
+    here = Path(__file__).resolve().parent
+    ap.add_argument("--curves-dir", type=Path, default=here, help="where the rl_curve_*.csv files are")
+    ap.add_argument("--eval-seconds", type=float, help="the runs' --eval-seconds (default: full episodes)")
+    ap.add_argument("--figure", type=Path, default=here / "rl_curves.png")
+    ap.add_argument("--report", type=Path, default=here / "REPORT_rl.md")
+    ap.add_argument("--ablation", type=Path, nargs="*", default=[], help="rl_reward_ablation.py --out files")
+    ap.add_argument("--bench-model", type=Path, help="also benchmark this vicbench train model as RL")
+    ap.add_argument("--bench-out", type=Path, default=Path("runs/rl_bench"))
     ap.add_argument("--bench-seeds", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--bench-seconds", type=float, help="cap the benchmark's episodes (quick checks only)")
-    ap.add_argument("--report", type=Path, default=Path(__file__).with_name("REPORT_rl.md"))
     args = ap.parse_args()
 
-    meta = load_model_config(args.run / "model.json")
-    cfg = meta["train_config"]
-    curve = _read_curve(args.run)
-    points = curve["points"]
-    seeds = sorted({int(r["seed"]) for r in curve["rows"]})
-    conditions = list(cfg["eval_conditions"])
-    env_kwargs: dict[str, Any] = {"decision_every": int(cfg["decision_every"])}
-    if cfg.get("eval_seconds") is not None:
-        env_kwargs["max_episode_seconds"] = float(cfg["eval_seconds"])
-    refs = {name: _reference(name, conditions, seeds, env_kwargs) for name in REFERENCES}
-    matched = next((p for p in points if _matches(p, refs["OS"])), None)
-    budget_h = points[-1]["hours"] if points else 0.0
-    if matched is not None:
-        verdict = f"RL matched OS after {matched['hours']:.3f} h of simulated experience ({matched['steps']} decisions)"
-    else:
-        verdict = f"RL did not match OS within the budget of {budget_h:.3f} h ({meta['steps']} decisions)"
-
-    args.out.mkdir(parents=True, exist_ok=True)
-    with (args.out / "learning_curve.csv").open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(points[0]))
-        writer.writeheader()
-        writer.writerows(points)
-    _plot(points, refs, args.out / "learning_curve.png")
-
-    length = "full episodes" if cfg["eval_seconds"] is None else f"episodes capped at {cfg['eval_seconds']} s"
-    lines = [
-        f"Training: `{meta['command']}` ({meta['steps']} decisions = {meta['hours_of_experience']:.3f} h of "
-        f"simulated robot experience, {meta['wall_s'] / 60:.1f} min wall time on 2 shared cores).",
-        "",
-        f"Learning curve: evaluation every {cfg['eval_every']} decisions on held-out seeds {seeds}, conditions "
-        f"{conditions}, decision every {cfg['decision_every']} ticks, "
-        f"{length}; "
-        "OS, LS and HS on exactly the same episodes as reference lines.",
-        "",
-        "| hours | decisions | force RMSE z [N] | success rate | safety stops |",
-        "|---|---|---|---|---|",
-        *(
-            f"| {p['hours']:.3f} | {p['steps']} | {p['force_rmse_z']:.2f} | {p['success_rate']:.2f} | "
-            f"{p['safety_stops']} |"
-            for p in points
-        ),
-        *(
-            f"| {name} | - | {r['force_rmse_z']:.2f} | {r['success_rate']:.2f} | {r['safety_stops']} |"
-            for name, r in refs.items()
-        ),
-        "",
-        f"**{verdict}.**",
-    ]
-    section = "\n".join(lines)
-    print(section)
-    if args.bench_out is not None:
-        table = _benchmark(args.run / "model.zip", args.bench_out, args.bench_seeds, args.workers, args.bench_seconds)
-        report = [
-            "## RL comparator and passivity shield (issue 14)",
+    paths = sorted(args.curves_dir.glob("rl_curve_*.csv"))
+    curves = [read_curve(p) for p in paths]
+    labels = _by_label(curves)
+    rows = [r for c in curves for r in c]
+    conditions = [c for c in ("nominal", "disturbed", "random") if any(r["condition"] == c for r in rows)]
+    episodes = min((r["episodes"] for r in rows), default=0)
+    sections = ["## RL at scale (issue 22)", "", "Generated by `python experiments/rl_study.py` (see its docstring)."]
+    result: dict[str, Any] = {"curves": [str(p) for p in paths]}
+    if rows:
+        refs = references(args.curves_dir / "rl_references.json", conditions, episodes, args.eval_seconds)
+        plot(labels, refs, conditions, args.figure)
+        table, hours = hours_table(labels, refs)
+        length = "full episodes" if args.eval_seconds is None else f"episodes capped at {args.eval_seconds:g} s"
+        sections += [
             "",
-            "Generated by `python experiments/rl_study.py` (see its docstring).",
+            "### Learning curves",
             "",
-            "### Sample efficiency",
+            f"{len(paths)} runs (`experiments/rl_long_runs.py`; curves `rl_curve_*.csv`), evaluated on {episodes} "
+            f"held-out seeds x {conditions}, {length}, 20 ticks per decision; LS, OS and HS on the same episodes. "
+            f"Figure: [`{args.figure.name}`]({args.figure.name}) (mean over seeds, band min-max).",
             "",
-            section,
+            "Hours of simulated robot experience at which the mean-over-seeds nominal F_z RMSE first reaches "
+            f"LS's ({refs['LS']['nominal']['force_rmse_z']:.2f} N) and OS's "
+            f"({refs['OS']['nominal']['force_rmse_z']:.2f} N):",
             "",
+            table,
+            "Last evaluation every seed reached (mean ± std over seeds; stops per seed's episodes):",
+            "",
+            final_table(labels, refs, conditions),
+        ]
+        result |= {"hours_to_match": hours, "references": refs}
+    if args.ablation:
+        sections += ["### Reward and observation ablation", "", ablation_table(args.ablation)]
+    if args.bench_model is not None:
+        table = _benchmark(args.bench_model, args.bench_out, args.bench_seeds, args.workers, args.bench_seconds)
+        sections += [
             "### The shield against the tank-draining adversary",
             "",
             _adversary_table(),
-            "### RL, RL+shield, OS, LS, HS",
+            "### RL, RL+shield, RL+shield-lower, OS, LS, HS",
             "",
-            f"`vicbench run`'s default settings (1 kHz decisions; RL holds its action for "
-            f"{cfg['decision_every']} ticks, the rate it was trained at; the shield acts every tick, where its "
-            f"tank row is exact), seeds 0..{args.bench_seeds - 1}; `random` draws a new disturbance program per "
-            "seed (`vicbench/TableCleaningRandom-v0`).",
+            f"Model `{args.bench_model}`; `vicbench run`'s default settings (1 kHz decisions; RL holds its action "
+            f"for its training decision period), seeds 0..{args.bench_seeds - 1}.",
             "",
             table,
         ]
-        args.report.write_text("\n".join(report) + "\n", encoding="utf-8")
-    result = {
-        "matched_os": matched is not None,
-        "hours_to_match_os": matched["hours"] if matched else None,
-        "budget_hours": budget_h,
-        "final_rl": points[-1] if points else None,
-        "references": refs,
-    }
+    atomic_write_text(args.report, "\n".join(sections) + "\n")
     print("RESULT " + json.dumps(result, default=float))
 
 

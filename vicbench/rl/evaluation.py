@@ -22,6 +22,7 @@ EVAL_COLUMNS: tuple[str, ...] = (
     "success",
     "safety_stop",
     "tank_below_eps_steps",
+    "tank_min",
     "completed_fraction",
 )
 """Columns of ``evaluations.csv``: one row per evaluation episode (``hours``: simulated robot time trained on)."""
@@ -61,6 +62,7 @@ def evaluate(
                         "success": bool(m["success"]),
                         "safety_stop": stop,
                         "tank_below_eps_steps": int(m["tank_below_eps_steps"]),
+                        "tank_min": float(m["tank_min"]),
                         "completed_fraction": float(m["completed_fraction"]),
                     }
                 )
