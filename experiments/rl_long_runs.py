@@ -86,7 +86,7 @@ def command(run: Run, steps: int, args: argparse.Namespace, envs: int) -> list[s
     cmd += ["--steps", str(steps), "--seed", str(run.seed), "--envs", str(envs), "--out", str(args.runs_dir / run.name)]
     cmd += ["--eval-every", str(eval_every), "--eval-episodes", str(args.eval_episodes)]
     cmd += ["--eval-conditions", "nominal,disturbed,random", "--checkpoint-every", str(max(1, run.steps // 100))]
-    cmd += ["--n-steps", str(args.n_steps), "--no-progress"]
+    cmd += ["--n-steps", str(args.n_steps), "--eval-workers", str(envs), "--no-progress"]
     if args.eval_seconds:
         cmd += ["--eval-seconds", str(args.eval_seconds)]
     if args.episode_seconds:

@@ -227,6 +227,10 @@ def test_a_killed_ppo_run_stops_at_the_requested_count_and_raising_steps_continu
     assert sorted(os.listdir(out / "checkpoint")) == ["model-2000.zip", "state.json"]
     assert sb3.PPO.load(str(out / "model.zip"), device="cpu").num_timesteps == 2000
     assert sorted({int(r["steps"]) for r in _rows(out)}) == [1000, 2000]
+    before = (out / "evaluations.csv").read_bytes()
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=900)  # nothing left: no re-evaluation
+    assert again.returncode == 0 and "resumed at 2000" in again.stdout, again.stderr
+    assert (out / "evaluations.csv").read_bytes() == before
 
     # Raising --steps on the same --out continues from the checkpoint (not refused, not restarted).
     more = subprocess.run(_ppo_cmd(out, 2600), capture_output=True, text=True, timeout=900)
@@ -278,3 +282,21 @@ def test_train_config_errors_name_the_field():
         TrainConfig(residual="HS")
     old = TrainConfig.from_dict({"algo": "sac", "steps": 10})  # a config from before these fields
     assert old.reward.stop_horizon == 100 and old.resume_key() == TrainConfig(steps=99).resume_key()
+
+
+def test_parallel_evaluation_gives_the_rows_of_the_serial_one(tmp_path, capsys):
+    out = tmp_path / "par"
+    args = _args(out, 40, "--eval-episodes", "2", "--eval-conditions", "nominal,disturbed", "--eval-workers", "2")
+    assert main(args) == 0
+    rows = _rows(out)
+    model = sb3.SAC.load(str(out / "model.zip"), device="cpu")
+    serial = evaluate(
+        lambda o: model.predict(o, deterministic=True)[0],
+        lambda c: make_rl_env(c, decision_every=20, max_episode_seconds=0.5),
+        ["nominal", "disturbed"],
+        [1_000_000, 1_000_001],
+    )
+    assert [(r["condition"], int(r["seed"]), float(r["return"])) for r in rows] == [
+        (r["condition"], r["seed"], r["return"]) for r in serial
+    ]
+    assert not (out / "checkpoint" / "eval-model.zip").exists()

@@ -366,6 +366,7 @@ def _add_train_parser(sub: Any) -> None:
     tr.add_argument("--buffer-size", type=int, default=300_000, help="sac/td3 replay capacity (default: 300000)")
     tr.add_argument("--residual", choices=["OS"], help="learn an offset added to this policy's stiffness")
     tr.add_argument("--residual-scale", type=float, default=400.0, help="N/m of offset at |a| = 1 (default: 400)")
+    tr.add_argument("--eval-workers", type=int, default=1, help="processes for the evaluation episodes")
     tr.add_argument("--no-progress", action="store_true", help="no progress bar")
     tr.set_defaults(func=_cmd_train)
 
@@ -396,7 +397,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
     )
     command = "vicbench train " + " ".join(sys.argv[1:][1:] if sys.argv[1:2] == ["train"] else [])
     try:
-        result = train(config, args.out, progress=not args.no_progress, command=command.strip())
+        result = train(
+            config, args.out, progress=not args.no_progress, command=command.strip(), eval_workers=args.eval_workers
+        )
     except KeyboardInterrupt:
         print(f"vicbench: interrupted; rerun the same command to resume from {args.out}/checkpoint", file=sys.stderr)
         return 130

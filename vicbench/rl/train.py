@@ -146,6 +146,7 @@ class _Run:
         self.wall_before = 0.0
         self.t0 = time.perf_counter()
         self.progress = progress
+        self.pool: Any = None
         self.bar: Any = None
         self.last_eval_steps = -1
         self.last_summary: dict[str, float] = {}
@@ -210,7 +211,16 @@ class _Run:
         def predict(obs: np.ndarray) -> np.ndarray:
             return model.predict(obs, deterministic=True)[0]
 
-        rows = evaluate(predict, lambda cond: _make_env(c, cond, c.eval_seconds), c.eval_conditions, seeds)
+        if self.pool is None:
+            rows = evaluate(predict, lambda cond: _make_env(c, cond, c.eval_seconds), c.eval_conditions, seeds)
+        else:  # one episode per task, in the serial order; the episodes are deterministic, so the rows are too
+            buf = io.BytesIO()
+            model.save(buf)
+            path = self.ckpt / "eval-model.zip"
+            self.ckpt.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(path, buf.getvalue())
+            tasks = [(str(path), c.to_dict(), cond, seed) for cond in c.eval_conditions for seed in seeds]
+            rows = [row for part in self.pool.map(_eval_task, tasks) for row in part]
         steps = int(model.num_timesteps)
         for r in rows:
             r["steps"] = steps
@@ -220,6 +230,25 @@ class _Run:
         self.last_eval_steps = steps
         self.last_summary = summarize(rows)
         return self.last_summary
+
+
+def _eval_task(task: tuple[str, dict[str, Any], str, int]) -> list[dict[str, Any]]:
+    """One evaluation episode in a worker process: ``(model file, config dict, condition, seed)``."""
+    path, config_dict, condition, seed = task
+    config = TrainConfig.from_dict(config_dict)
+    model = getattr(_sb3(), _ALGO_CLASS[config.algo]).load(path, device="cpu")
+    return evaluate(
+        lambda obs: model.predict(obs, deterministic=True)[0],
+        lambda cond: _make_env(config, cond, config.eval_seconds),
+        [condition],
+        [seed],
+    )
+
+
+def _eval_init() -> None:
+    import torch
+
+    torch.set_num_threads(1)
 
 
 def _callback(run: _Run) -> Any:
@@ -267,8 +296,13 @@ def _callback(run: _Run) -> Any:
     return Periodic()
 
 
-def train(config: TrainConfig, out: str | Path, *, progress: bool = True, command: str = "") -> TrainResult:
+def train(
+    config: TrainConfig, out: str | Path, *, progress: bool = True, command: str = "", eval_workers: int = 1
+) -> TrainResult:
     """Train (or resume training) ``config`` into the run directory ``out`` (module docstring).
+
+    ``eval_workers > 1`` runs the evaluation episodes in that many processes (the same rows as
+    one process: every episode is deterministic); it is not part of the run's config.
 
     Raises:
         ConfigError: ``out`` holds a run with a different config, or a broken checkpoint.
@@ -292,6 +326,8 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
                 "use another --out, or the same arguments (--steps may be raised) to resume"
             )
     torch.set_num_threads(1)
+    if isinstance(eval_workers, bool) or not isinstance(eval_workers, int) or not 1 <= eval_workers <= 64:
+        raise ConfigError(f"train: eval_workers must be an integer in [1, 64], got {eval_workers!r}")
     run = _Run(config, out, progress)
     state = run.state()
     if state is not None and int(state["steps"]) > config.steps:
@@ -301,6 +337,12 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
         )
     atomic_write_text(cfg_path, json.dumps(config.to_dict(), indent=2))
     vec = _vec_env(config)
+    if eval_workers > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = multiprocessing.get_context("forkserver")
+        run.pool = ProcessPoolExecutor(eval_workers, mp_context=ctx, initializer=_eval_init)
     try:
         cls = getattr(sb3, _ALGO_CLASS[config.algo])
         if state is not None:
@@ -312,6 +354,10 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
             run.wall_before = float(state.get("wall_s", 0.0))
             run.load_rows(resumed)
             run.write_rows()
+            done = [r for r in run.rows if int(r["steps"]) == resumed]
+            if done:  # the checkpoint's evaluation is on disk: a rerun with nothing to train does not redo it
+                run.last_eval_steps = resumed
+                run.last_summary = summarize([_parsed(r) for r in done])
         else:
             model = _new_model(config, vec)
             resumed = 0
@@ -330,6 +376,9 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
     finally:
         if run.bar is not None:
             run.bar.close()
+        if run.pool is not None:
+            run.pool.shutdown()
+            (run.ckpt / "eval-model.zip").unlink(missing_ok=True)
         vec.close()
     buf = io.BytesIO()
     model.save(buf)
@@ -361,6 +410,16 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
     probe.close()
     atomic_write_text(out / "model.json", json.dumps(meta, indent=2, default=float))
     return TrainResult(model_path, int(model.num_timesteps), run.wall(), resumed, final)
+
+
+def _parsed(row: dict[str, Any]) -> dict[str, Any]:
+    """An ``evaluations.csv`` row read back, with the fields :func:`summarize` uses as numbers and bools."""
+    return {
+        "force_rmse_z": float(row["force_rmse_z"]),
+        "success": str(row["success"]) == "True",
+        "safety_stop": str(row["safety_stop"]) == "True",
+        "return": float(row["return"]),
+    }
 
 
 def _params_dict(params: Any) -> dict[str, Any]:
