@@ -197,10 +197,12 @@ class _Run:
             atomic_write_bytes(self.ckpt / files["replay"], rb.getvalue())
         state = {"steps": steps, "wall_s": self.wall(), "files": files, "config": self.config.to_dict()}
         atomic_write_text(self.ckpt / "state.json", json.dumps(state, indent=2))
+        # every older model/replay file, also one a run killed between these two writes left behind
+        stale = {p.name for pat in ("model-*.zip", "replay-*.pkl") for p in self.ckpt.glob(pat)}
         if old:
-            for name in old.get("files", {}).values():
-                if name not in files.values():
-                    (self.ckpt / name).unlink(missing_ok=True)
+            stale |= set(old.get("files", {}).values())
+        for name in stale - set(files.values()):
+            (self.ckpt / name).unlink(missing_ok=True)
 
     def evaluate(self, model: Any) -> dict[str, float]:
         c = self.config
