@@ -281,7 +281,7 @@ def test_train_config_errors_name_the_field():
         TrainConfig(algo="sac", steps=301, envs=2)
     with pytest.raises(ConfigError, match=r"train\.residual"):
         TrainConfig(residual="HS")
-    old = TrainConfig.from_dict({"algo": "sac", "steps": 10})  # a config from before these fields
+    old = from_mapping(TrainConfig, {"algo": "sac", "steps": 10})  # a config from before these fields
     assert old.reward.stop_horizon == 100 and old.resume_key() == TrainConfig(steps=99).resume_key()
 
 

@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 import vicbench
+from vicbench.config_loading import from_mapping
 from vicbench.errors import ConfigError
 from vicbench.io_atomic import atomic_write_bytes, atomic_write_text
 from vicbench.rl.config import EVAL_SEED_BASE, TrainConfig
@@ -237,7 +238,7 @@ class _Run:
 def _eval_task(task: tuple[str, dict[str, Any], str, int]) -> list[dict[str, Any]]:
     """One evaluation episode in a worker process: ``(model file, config dict, condition, seed)``."""
     path, config_dict, condition, seed = task
-    config = TrainConfig.from_dict(config_dict)
+    config = from_mapping(TrainConfig, config_dict)
     model = getattr(_sb3(), _ALGO_CLASS[config.algo]).load(path, device="cpu")
     return evaluate(
         lambda obs: model.predict(obs, deterministic=True)[0],
@@ -317,7 +318,7 @@ def train(
     cfg_path = out / "config.json"
     if cfg_path.is_file():
         try:
-            saved = TrainConfig.from_dict(json.loads(cfg_path.read_text(encoding="utf-8"))).resume_key()
+            saved = from_mapping(TrainConfig, json.loads(cfg_path.read_text(encoding="utf-8"))).resume_key()
         except (OSError, json.JSONDecodeError, ConfigError, TypeError) as exc:
             raise ConfigError(f"train: cannot read {str(cfg_path)!r} ({exc})") from exc
         mine = config.resume_key()
