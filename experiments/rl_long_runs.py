@@ -145,6 +145,9 @@ def main() -> None:
         cmd += ["--report", str(report), "--figure", str(args.curves_dir / "rl_curves.png")]
         if args.eval_seconds:
             cmd += ["--eval-seconds", str(args.eval_seconds)]
+        ablation = sorted((ROOT / "experiments").glob("rl_reward_ablation_*.json"))
+        if ablation:
+            cmd += ["--ablation", *map(str, ablation)]
         subprocess.run(cmd, cwd=ROOT, env=env, check=True)
         result["report"] = str(report)
     print("RESULT " + json.dumps(result))
