@@ -256,7 +256,7 @@ def test_a_plug_in_from_cwd(tmp_path: Path) -> None:
 
 
 def test_the_sweep_block_is_the_shipped_file() -> None:
-    (block,) = [code for page, _, code in _blocks("yaml") if page.name == "benchmark.md"]
+    (block,) = [code for page, _, code in _blocks("yaml") if page == ROOT / "docs/benchmark.md"]
     shipped = yaml.safe_load((ROOT / "configs" / "sweeps" / "os_weights.yaml").read_text())
     shipped.pop("description")
     assert yaml.safe_load(block) == shipped
