@@ -112,8 +112,11 @@ def main(argv: list[str] | None = None) -> int:
     base = reference_of(base_model)
     shipped_model = load_model(default_reference_path())
     row = difference(base, reference_of(shipped_model))
-    row["means_rel"] = float(
-        np.max(np.abs(base_model.means - shipped_model.means) / np.maximum(np.abs(shipped_model.means), 1e-12))
+    same_k = base_model.means.shape == shipped_model.means.shape
+    row["means_rel"] = (  # NaN when the K differ (other demonstrations than the shipped model's)
+        float(np.max(np.abs(base_model.means - shipped_model.means) / np.maximum(np.abs(shipped_model.means), 1e-12)))
+        if same_k
+        else float("nan")
     )
     row["k_equal"] = float(base_model.n_components == shipped_model.n_components)
     report("shipped", row)
