@@ -25,7 +25,7 @@ from vicbench.benchmark.suite import SuiteConfig
 from vicbench.benchmark.tables import episodes_frame, summary_frame, summary_markdown, windows_frame
 from vicbench.config_loading import from_mapping
 from vicbench.errors import ConfigError, DataFormatError
-from vicbench.io_atomic import atomic_write_bytes, atomic_write_text, to_jsonable
+from vicbench.io_atomic import atomic_write_bytes, atomic_write_text, read_json, to_jsonable
 
 __all__ = [
     "CONFIG_FILE",
@@ -125,10 +125,7 @@ def read_config_document(run_dir: str | Path) -> dict[str, Any] | None:
     path = Path(run_dir) / CONFIG_FILE
     if not path.is_file():
         return None
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise DataFormatError(f"{path}: not a readable run config ({exc})") from exc
+    doc = read_json(path, "run config")
     if not isinstance(doc, dict):
         raise DataFormatError(f"{path}: not a readable run config (a JSON {type(doc).__name__}, not an object)")
     return doc

@@ -55,14 +55,12 @@ import numpy as np
 
 from vicbench.errors import ConfigError, NotImplementedModeError
 from vicbench.kernels import exact_qp as _kern
-from vicbench.optimize.inputs import validate_step_inputs, validate_vec3, validate_window_inputs
+from vicbench.optimize.inputs import step_floats, validate_step_inputs, validate_vec3, validate_window_inputs
 from vicbench.optimize.params import StiffnessQPParams
 from vicbench.optimize.result import ActiveBound, HorizonResult, SolveStatus, StiffnessQPResult
 
 __all__ = ["ExactSolver"]
 
-_ndarray = np.ndarray
-_NAN = math.nan
 _Result = StiffnessQPResult
 _new = tuple.__new__  # builds the NamedTuple without its Python-level __new__
 _STATUSES: tuple[SolveStatus, ...] = (
@@ -135,31 +133,9 @@ class ExactSolver:
         Raises:
             ConfigError: NaN/inf or out-of-range input, naming it.
         """
-        # ---- read inputs: fast path on Python floats, exact messages from the validator otherwise
-        try:
-            e0, e1, e2 = e.tolist() if type(e) is _ndarray else e
-            v0, v1, v2 = xd.tolist() if type(xd) is _ndarray else xd
-            f0, f1, f2 = F_d.tolist() if type(F_d) is _ndarray else F_d
-            p0, p1, p2 = k_prev.tolist() if type(k_prev) is _ndarray else k_prev
-            # "+ 0.0" rejects strings; bools are sent to the validator (which rejects them) via NaN
-            tp = T_prev if type(T_prev) is float else float(T_prev + 0.0) if type(T_prev) is not bool else _NAN
-            h = dt if type(dt) is float else float(dt + 0.0) if type(dt) is not bool else _NAN
-            s = e0 + e1 + e2 + v0 + v1 + v2 + f0 + f1 + f2 + p0 + p1 + p2 + tp + h
-            if type(s) is not float:  # NumPy scalars in a tuple/list: ~4x slower arithmetic than floats
-                e0, e1, e2, v0, v1, v2 = float(e0), float(e1), float(e2), float(v0), float(v1), float(v2)
-                f0, f1, f2, p0, p1, p2 = float(f0), float(f1), float(f2), float(p0), float(p1), float(p2)
-                s = e0 + e1 + e2 + v0 + v1 + v2 + f0 + f1 + f2 + p0 + p1 + p2 + tp + h
-            # s - s is NaN iff some value is NaN/inf (or the finite sum overflowed: the validator decides)
-            ok = s - s == 0.0 and p0 >= 0.0 and p1 >= 0.0 and p2 >= 0.0 and tp >= 0.0 and h > 0.0
-        except (TypeError, ValueError, OverflowError):
-            ok = False
-        if not ok:  # raises ConfigError naming the input, or returns the values as Python floats
-            (e0, e1, e2), (v0, v1, v2), (f0, f1, f2), (p0, p1, p2), tp, h = validate_step_inputs(
-                e, xd, F_d, k_prev, T_prev, dt
-            )
-
+        # ---- read inputs (checked Python floats; a bad one raises ConfigError naming it)
         x = self._x
-        x[:] = (e0, e1, e2, v0, v1, v2, f0, f1, f2, p0, p1, p2, tp, h)
+        x[:] = step_floats(e, xd, F_d, k_prev, T_prev, dt)
         out = self._out
         if damping_force is None:
             _kern.solve_step(x, self._packed_params, out)

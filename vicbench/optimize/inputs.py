@@ -25,6 +25,7 @@ from vicbench.validation import as_vector
 
 __all__ = [
     "StepInputs",
+    "step_floats",
     "validate_scalar",
     "validate_step_inputs",
     "validate_vec3",
@@ -34,6 +35,9 @@ __all__ = [
 
 StepInputs = tuple[Vec3, Vec3, Vec3, Vec3, float, float]
 """``(e, xd, F_d, k_prev, T_prev, dt)`` as Python floats."""
+
+
+_ndarray = np.ndarray
 
 
 def validate_vec3(name: str, value: Any, *, nonnegative: bool = False) -> Vec3:
@@ -94,6 +98,35 @@ def validate_step_inputs(e: Any, xd: Any, F_d: Any, k_prev: Any, T_prev: Any, dt
         validate_scalar("T_prev", T_prev, low=0.0),
         validate_scalar("dt", dt, low=0.0, low_inclusive=False),
     )
+
+
+def step_floats(e: Any, xd: Any, F_d: Any, k_prev: Any, T_prev: Any, dt: Any) -> tuple[float, ...]:
+    """The 14 step inputs ``(e, xd, F_d, k_prev, T_prev, dt)`` as Python floats, checked.
+
+    Fast path on Python floats (NumPy arrays read once with ``tolist``); anything it cannot vouch for goes to
+    :func:`validate_step_inputs`, which raises :class:`ConfigError` naming the input or returns the values.
+    """
+    try:
+        e0, e1, e2 = e.tolist() if type(e) is _ndarray else e
+        v0, v1, v2 = xd.tolist() if type(xd) is _ndarray else xd
+        f0, f1, f2 = F_d.tolist() if type(F_d) is _ndarray else F_d
+        p0, p1, p2 = k_prev.tolist() if type(k_prev) is _ndarray else k_prev
+        # "+ 0.0" rejects strings; bools are sent to the validator (which rejects them) via NaN
+        tp = T_prev if type(T_prev) is float else float(T_prev + 0.0) if type(T_prev) is not bool else math.nan
+        h = dt if type(dt) is float else float(dt + 0.0) if type(dt) is not bool else math.nan
+        s = e0 + e1 + e2 + v0 + v1 + v2 + f0 + f1 + f2 + p0 + p1 + p2 + tp + h
+        if type(s) is not float:  # NumPy scalars in a tuple/list: ~4x slower arithmetic than floats
+            e0, e1, e2, v0, v1, v2 = float(e0), float(e1), float(e2), float(v0), float(v1), float(v2)
+            f0, f1, f2, p0, p1, p2 = float(f0), float(f1), float(f2), float(p0), float(p1), float(p2)
+            s = e0 + e1 + e2 + v0 + v1 + v2 + f0 + f1 + f2 + p0 + p1 + p2 + tp + h
+        # s - s is NaN iff some value is NaN/inf (or the finite sum overflowed: the validator decides)
+        ok = s - s == 0.0 and p0 >= 0.0 and p1 >= 0.0 and p2 >= 0.0 and tp >= 0.0 and h > 0.0
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if ok:
+        return (e0, e1, e2, v0, v1, v2, f0, f1, f2, p0, p1, p2, tp, h)
+    (e0, e1, e2), (v0, v1, v2), (f0, f1, f2), (p0, p1, p2), tp, h = validate_step_inputs(e, xd, F_d, k_prev, T_prev, dt)
+    return (e0, e1, e2, v0, v1, v2, f0, f1, f2, p0, p1, p2, tp, h)
 
 
 def validate_window(name: str, value: Any, n: int | None) -> np.ndarray:

@@ -55,6 +55,7 @@ import yaml
 from vicbench.benchmark.suite import SuiteConfig, load_suite
 from vicbench.config_loading import from_mapping
 from vicbench.errors import ConfigError
+from vicbench.io_atomic import check_json
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -87,18 +88,6 @@ _KEY_HELP = (
 )
 
 
-def _json_value(where: str, value: Any) -> Any:
-    try:
-        json.dumps(value, allow_nan=False)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(
-            f"{where}: values must be JSON-compatible (numbers, strings, lists, mappings): {exc}"
-        ) from exc
-    if isinstance(value, list):
-        return [_json_value(where, v) for v in value]
-    return copy.deepcopy(value)
-
-
 @dataclass(frozen=True)
 class Distribution:
     """A random draw: ``kind`` (one of :data:`DISTRIBUTIONS`) with its ``args``."""
@@ -119,7 +108,7 @@ class Distribution:
         if not isinstance(args, list) or not args:
             raise ConfigError(f"{where}.{kind}: expected a non-empty list, got {args!r}")
         if kind == "choice":
-            return cls(kind, tuple(_json_value(f"{where}.choice", list(args))))
+            return cls(kind, tuple(check_json(f"{where}.choice", list(args))))
         if len(args) != 2 or any(isinstance(a, bool) or not isinstance(a, (int, float)) for a in args):
             raise ConfigError(f"{where}.{kind}: expected [low, high] numbers, got {args!r}")
         lo, hi = args
@@ -253,7 +242,7 @@ def _load_program(where: str, value: Any) -> tuple[dict[str, Any], ...] | None:
             disturbance_from_mapping(dict(d))
         except ConfigError as exc:
             raise ConfigError(f"{where}[{i}]: {exc}") from None
-        out.append(_json_value(f"{where}[{i}]", dict(d)))
+        out.append(check_json(f"{where}[{i}]", dict(d)))
     return tuple(out)
 
 
@@ -398,7 +387,7 @@ def _grid_axes(value: Any) -> tuple[Axis, ...]:
         target, owner, name = _parse_key("grid", key)
         if not isinstance(vals, list) or not vals:
             raise ConfigError(f"grid.{key}: expected a non-empty list of values, got {vals!r}")
-        vals = _json_value(f"grid.{key}", vals)
+        vals = check_json(f"grid.{key}", vals)
         blobs = [json.dumps(v, sort_keys=True) for v in vals]
         if len(set(blobs)) != len(blobs):
             raise ConfigError(f"grid.{key}: duplicate values in {vals!r}")

@@ -1,4 +1,4 @@
-"""Running a sweep into a run folder, resumably, refusing to mix configurations; extending a run folder.
+"""Running a sweep into a run folder, resumably, refusing to mix sweeps, or growing it with ``extend``.
 
 :func:`run_sweep` expands the sweep and, holding the folder's lock
 (:func:`~vicbench.benchmark.run_folder.lock_run_folder`), checks the folder
@@ -38,7 +38,7 @@ from vicbench.benchmark.sweep.config import SweepConfig
 from vicbench.benchmark.sweep.plan import SweepPlan, expand_sweep
 from vicbench.benchmark.sweep.report import SweepReport, write_sweep_report
 from vicbench.errors import ConfigError, DataFormatError
-from vicbench.io_atomic import atomic_write_text
+from vicbench.io_atomic import atomic_write_text, read_json
 
 __all__ = [
     "SWEEP_FILE",
@@ -65,10 +65,7 @@ def read_sweep_file(run_dir: str | Path) -> dict[str, Any] | None:
     path = Path(run_dir) / SWEEP_FILE
     if not path.is_file():
         return None
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise DataFormatError(f"{path}: not a readable sweep file ({exc})") from exc
+    doc = read_json(path, "sweep file")
     if not isinstance(doc, dict) or doc.get("format") != "vicbench.sweep" or not isinstance(doc.get("episodes"), dict):
         raise DataFormatError(f"{path}: not a vicbench.sweep file")
     return doc
