@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors",),
     ("validation", "options"),
     ("io_atomic", "config_loading", "envs.interface", "cleaning_task"),
-    ("episode_record", "kernels", "robot"),
+    ("episode_record", "kernels", "robot", "envs.registration"),
     ("control", "optimize", "metrics"),
     ("closed_loop", "learning"),
     ("envs",),
@@ -31,6 +31,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("rl",),
     ("benchmark",),
     ("cli",),
+    ("__main__",),
 )
 """The layers, bottom first: a module may import from its own unit and from units of lower layers only."""
 
@@ -182,8 +183,9 @@ def test_no_arrow_points_up_the_declared_layers(graph: dict[str, set[str]]) -> N
 
 def test_the_root_package_imports_only_the_bottom_of_the_stack(graph: dict[str, set[str]]) -> None:
     # Every submodule import runs vicbench/__init__.py first, so what it imports eagerly sits under everything.
-    assert graph["vicbench"] == {"vicbench.errors", "vicbench.envs.interface"}
+    assert graph["vicbench"] == {"vicbench.errors", "vicbench.envs.interface", "vicbench.envs.registration"}
     assert graph["vicbench.envs.interface"] <= {"vicbench.errors", "vicbench.options", "vicbench.validation"}
+    assert graph["vicbench.envs.registration"] <= {"vicbench.errors", "vicbench.envs.interface"}
 
 
 def test_the_benchmark_never_imports_the_simulation(graph: dict[str, set[str]]) -> None:
