@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import warnings
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
@@ -82,8 +83,13 @@ def _disturbance_program(
                 f"got {type(disturbances).__name__} {disturbances!r}"
             )
         out = []
+        paper = {d.name: d for d in paper_disturbances(n_strokes)}
         for i, d in enumerate(disturbances):
-            if isinstance(d, Mapping):
+            if isinstance(d, str):  # one of the paper's six, by name
+                if d not in paper:
+                    raise ConfigError(f"disturbances[{i}]: no paper disturbance {d!r}; names: {', '.join(paper)}")
+                out.append(paper[d])
+            elif isinstance(d, Mapping):
                 out.append(disturbance_from_mapping(dict(d)))
             elif isinstance(d, (TableLift, TableShake, HumanStop)):
                 out.append(d)
@@ -96,6 +102,23 @@ def _disturbance_program(
     if condition == "nominal":
         return ()
     return paper_disturbances(n_strokes)
+
+
+def disturbance_streams(rng: np.random.Generator, specs: Sequence[DisturbanceSpec]) -> list[np.random.Generator]:
+    """One random stream per disturbance, keyed by its name (and its repeat count): a disturbance draws the
+    same values for a seed whatever else the program holds (the ``per-disturbance`` suite draws each of the
+    paper's six exactly as the ``disturbed`` program does)."""
+    root = rng.bit_generator.seed_seq
+    seen: dict[str, int] = {}
+    out = []
+    for i, spec in enumerate(specs):
+        name = spec.name or f"#{i}"
+        n = seen.get(name, 0)
+        seen[name] = n + 1
+        key = zlib.crc32(f"{name}/{n}".encode())
+        seq = np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, key))
+        out.append(np.random.Generator(np.random.PCG64(seq)))
+    return out
 
 
 class Decision(NamedTuple):
@@ -288,8 +311,14 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         windows = list(self.reference.windows)
         if self._random_program:
             self.disturbance_specs = draw_program(disturbance_rng, windows)
-        rng = disturbance_rng if p.randomize_disturbances else None
-        self._scheduled: list[Scheduled] = [spec.schedule(windows, rng) for spec in self.disturbance_specs]
+        streams = (
+            disturbance_streams(disturbance_rng, self.disturbance_specs)
+            if p.randomize_disturbances
+            else [None] * len(self.disturbance_specs)
+        )
+        self._scheduled: list[Scheduled] = [
+            spec.schedule(windows, rng) for spec, rng in zip(self.disturbance_specs, streams, strict=True)
+        ]
         # Episode-to-episode variation of the nominal conditions (seeded).
         self._table_offset = float(jitter_rng.uniform(-1.0, 1.0)) * p.table_height_jitter
         friction_scale = 1.0 + float(jitter_rng.uniform(-1.0, 1.0)) * p.friction_jitter

@@ -21,7 +21,13 @@ from vicbench.benchmark.episode_task import suite_tasks
 from vicbench.benchmark.figures import episode_figure, summary_figure
 from vicbench.benchmark.store import StoredEpisode, check_episode_key, episode_state, stored_episodes
 from vicbench.benchmark.suite import SuiteConfig
-from vicbench.benchmark.tables import episodes_frame, summary_frame, summary_markdown, windows_frame
+from vicbench.benchmark.tables import (
+    disturbance_matrix_markdown,
+    episodes_frame,
+    summary_frame,
+    summary_markdown,
+    windows_frame,
+)
 from vicbench.errors import ConfigError, DataFormatError
 from vicbench.io_atomic import atomic_write_bytes, atomic_write_text, to_jsonable
 
@@ -167,11 +173,14 @@ def write_report(run_dir: str | Path, *, suite: SuiteConfig | None = None, figur
     summary = summary_frame(episodes, policies=policies, conditions=conditions)
     title = f"Benchmark summary: {suite.name}" if suite else "Benchmark summary"
     markdown = summary_markdown(summary, title=title, episodes=episodes)
+    windows = windows_frame((s.row, s.windows) for s in stored)
+    matrix = disturbance_matrix_markdown(episodes, windows, policies=policies)
+    if matrix:
+        markdown += "\n" + matrix
     if missing:
         markdown += "\n## Missing episodes\n\n" + "\n".join(f"- {k}" for k in missing) + "\n"
     if damaged:
         markdown += "\n## Damaged episode files (rerun them)\n\n" + "\n".join(f"- {d}" for d in damaged) + "\n"
-    windows = windows_frame((s.row, s.windows) for s in stored)
     files = [run_dir / "episodes.csv", run_dir / "summary.csv", run_dir / "summary.md", run_dir / "windows.csv"]
     atomic_write_text(files[0], episodes.to_csv(index=False))
     atomic_write_text(files[1], summary.to_csv(index=False))

@@ -21,7 +21,14 @@ from vicbench.benchmark.schema import (
 )
 from vicbench.metrics import METRICS
 
-__all__ = ["SUMMARY_MD_METRICS", "episodes_frame", "summary_frame", "summary_markdown", "windows_frame"]
+__all__ = [
+    "SUMMARY_MD_METRICS",
+    "disturbance_matrix_markdown",
+    "episodes_frame",
+    "summary_frame",
+    "summary_markdown",
+    "windows_frame",
+]
 
 SUMMARY_MD_METRICS: tuple[str, ...] = (
     "success",
@@ -153,4 +160,52 @@ def summary_markdown(
             for _, r in failed.iterrows():
                 err = str(r["error"]).replace("|", "\\|")
                 lines.append(f"| {r['policy']} | {r['condition']} | {r['seed']} | {r['status']} | {err} |")
+    return "\n".join(lines) + "\n"
+
+
+def disturbance_matrix_markdown(
+    episodes: pd.DataFrame, windows: pd.DataFrame, *, policies: Sequence[str] | None = None
+) -> str:
+    """Markdown matrix policy x disturbance (by window name) over the ok episodes that scheduled it.
+
+    Each cell: safety stops inside the window (``t0 <= stop_time <= t1``) as ``k/n``, the mean peak true
+    force and the mean F_z RMSE of the window's contact ticks (``windows.csv``'s ``peak_force``,
+    ``force_rmse_z``; "–" if no episode reached the window). Empty string if there is no window.
+    """
+    if windows.empty:
+        return ""
+    ok = episodes[episodes["status"] == "ok"]
+    stops = {
+        (r["policy"], r["condition"], int(r["seed"])): float(r["stop_time"]) if bool(r["safety_stop"]) else math.nan
+        for _, r in ok.iterrows()
+    }
+    names = list(dict.fromkeys(windows["name"]))
+    pols = list(policies) if policies is not None else list(dict.fromkeys(windows["policy"]))
+    lines = [
+        "## Per disturbance",
+        "",
+        "Per policy and disturbance, over the episodes that scheduled it: safety stops inside its window "
+        "(k/n), mean peak true |F| and mean F_z RMSE over the window's contact ticks.",
+        "",
+        "| policy | " + " | ".join(names) + " |",
+        "|---|" + "|".join("---" for _ in names) + "|",
+    ]
+    for p in pols:
+        cells = [p]
+        for name in names:
+            w = windows[(windows["policy"] == p) & (windows["name"] == name)]
+            if w.empty:
+                cells.append("–")
+                continue
+            n = len(w)
+            k = 0
+            for _, r in w.iterrows():
+                stop = stops.get((r["policy"], r["condition"], int(r["seed"])), math.nan)
+                k += int(math.isfinite(stop) and float(r["t0"]) <= stop <= float(r["t1"]))
+            peak = w["peak_force"].astype(float)
+            rmse = w["force_rmse_z"].astype(float)
+            peak_s = f"{peak.mean():.1f} N" if peak.notna().any() else "–"
+            rmse_s = f"{rmse.mean():.2f} N" if rmse.notna().any() else "–"
+            cells.append(f"stops {k}/{n}, peak {peak_s}, RMSE {rmse_s}")
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
