@@ -18,6 +18,7 @@ import dataclasses
 import datetime
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -95,6 +96,7 @@ def impact_account(path: Path = IMPACT_CSV) -> tuple[str, list[str]]:
     rough = os_shakes[os_shakes["preload_needed"] >= os_shakes["f_d"]]
     sponge = g[g.index.get_level_values("case").str.startswith("paper shake,")]
     sponge_os = sponge.xs("OS", level="policy").drop(index="paper shake, smooth onset", errors="ignore")
+    sponge_os = sponge_os[~sponge_os.index.str.endswith(" mm")]  # the material cases (the thickness axis below)
     onset = (
         g.loc[("paper shake, smooth onset", "OS"), "peak_force_z"]
         if ("paper shake, smooth onset", "OS") in g.index
@@ -131,9 +133,10 @@ def impact_account(path: Path = IMPACT_CSV) -> tuple[str, list[str]]:
         f"{calm['peak_force_z'].max():.0f} N at most; the {len(rough)} with Lambda_z a_max >= F_d lost contact "
         f"{rough['contact_losses'].min():.0f} to {rough['contact_losses'].max():.0f} times and peaked at "
         f"{rough['peak_force_z'].min():.0f} to {rough['peak_force_z'].max():.0f} N.",
-        f"* **The sponge does not change the verdict.** On the paper's shake OS peaked at "
-        f"{sponge_os['peak_force_z'].min():.0f} to {sponge_os['peak_force_z'].max():.0f} N over the three presets, "
-        "half and double the plateau stress and hysteresis 0.1 to 0.6: above F_max = 60 N with every pad.",
+        f"* **The foam's material does not change the verdict at 20-40 mm; its thickness does (below).** On the "
+        f"paper's shake OS peaked at {sponge_os['peak_force_z'].min():.0f} to {sponge_os['peak_force_z'].max():.0f} N "
+        "over the three presets (20-40 mm), half and double the plateau stress and hysteresis 0.1 to 0.6: above "
+        "F_max = 60 N with every one of those pads.",
         f"* **The shake's abrupt start does not matter.** Ramping the amplitude in over the first cycle gives OS "
         f"{onset:.0f} N against {paper.loc['OS', 'peak_force_z']:.0f} N.",
         "* **Reading A as half amplitude** (8.6 cm peak to peak) doubles the acceleration; smallest peak over "
@@ -162,7 +165,83 @@ def impact_account(path: Path = IMPACT_CSV) -> tuple[str, list[str]]:
             f"and {paper.loc['OS-IA', 'contact_losses']:.0f} contact losses, against OS's "
             f"{paper.loc['OS', 'peak_force_z']:.0f} N and {paper.loc['OS', 'contact_losses']:.0f}."
         )
+    section += thickness_account(df)
     return note, section
+
+
+def thickness_account(df: Any) -> list[str]:
+    """The impact study's thickness axis and its mechanism ablation, as REPORT lines (empty without them)."""
+    if "group" not in df.columns or not (df["group"] == "thickness").any():
+        return []
+    th = df[df["group"] == "thickness"].copy()
+    th["mm"] = (th["pad_thickness"] * 1000).round().astype(int)
+    g = th.groupby(["mm", "policy"]).mean(numeric_only=True)
+    mms = sorted(th["mm"].unique())
+    pols = [p for p in ("LS", "HS", "OS", "OS-IA") if p in set(th["policy"])]
+    runs = int(th.groupby(["mm", "policy"]).size().min())
+    lines = [
+        "",
+        "### The pad's thickness",
+        "",
+        f"The paper's shake (2.12 Hz, 4.3 cm peak to peak, 2 s into stroke 1, safety stop off; {runs} seed(s) per "
+        "cell) on the default foam at each thickness: peak true F_z, whether the estimate would have stopped the "
+        "run (F_ext_hat > F_max), contact losses, the pad's compression at the shake's start (its free "
+        "decompression travel: how far the table may drop before the pad leaves it) against the table's half "
+        "stroke, and the largest strain reached in the shake against the densification strain "
+        "(`experiments/impact/impact_thickness.png`).",
+        "",
+        "| pad | " + " | ".join(f"{p} peak / stop / losses" for p in pols) + " | OS preload travel vs half stroke | "
+        "OS max strain (eps_D) |",
+        "|---|" + "|".join("---" for _ in pols) + "|---|---|",
+    ]
+    for mm in mms:
+        cells = []
+        for p in pols:
+            r = g.loc[(mm, p)]
+            cells.append(f"{r['peak_force_z']:.0f} N / {'yes' if r['would_stop'] >= 0.5 else 'no'} / "
+                         f"{r['contact_losses']:.0f}")  # fmt: skip
+        o = g.loc[(mm, "OS")] if (mm, "OS") in g.index else None
+        travel = f"{o['preload_compression'] * 1000:.1f} vs {o['half_stroke'] * 1000:.1f} mm" if o is not None else "-"
+        strain = f"{o['max_strain']:.2f} ({o['densification_strain']:.2f})" if o is not None else "-"
+        lines.append(f"| {mm} mm | " + " | ".join(cells) + f" | {travel} | {strain} |")
+    f_max = 60.0
+    below = {p: [mm for mm in mms if (mm, p) in g.index and g.loc[(mm, p), "peak_force_z"] <= f_max] for p in pols}
+    lines += [
+        "",
+        "Thicknesses at which the peak stays within F_max = 60 N: "
+        + "; ".join(f"{p} {', '.join(f'{m} mm' for m in below[p]) or 'none'}" for p in pols)
+        + ".",
+    ]
+    mech = df[df["group"] == "mechanism"]
+    if len(mech):
+        mg = mech.groupby(["case", "policy"]).mean(numeric_only=True)
+        lines += [
+            "",
+            "Mechanism, by ablation (one change each): the thickness changes both the pad's stiffness (a thicker "
+            "pad of the same foam is softer, F at a given compression ~ 1/h) and its travel to densification. "
+            "Stiffening the 80 mm pad's foam by 80/30 gives it the 30 mm pad's initial stiffness with 80 mm of "
+            "travel; softening the 30 mm pad's foam by 30/80 gives it the 80 mm pad's initial stiffness with "
+            "30 mm of travel:",
+            "",
+            "| case | " + " | ".join(f"{p} peak / losses" for p in pols) + " | OS max strain | OS preload travel |",
+            "|---|" + "|".join("---" for _ in pols) + "|---|---|",
+        ]
+        rows = [(f"{mm} mm (default foam)", g, (mm,)) for mm in (30, 80) if mm in mms]
+        rows += [(c, mg, (c,)) for c in dict.fromkeys(mech["case"])]
+        for label, table, key in rows:
+            cells = []
+            for p in pols:
+                k = (*key, p)
+                cells.append(
+                    f"{table.loc[k, 'peak_force_z']:.0f} N / {table.loc[k, 'contact_losses']:.0f}"
+                    if k in table.index
+                    else "-"
+                )
+            o = (*key, "OS")
+            strain = f"{table.loc[o, 'max_strain']:.2f}" if o in table.index else "-"
+            travel = f"{table.loc[o, 'preload_compression'] * 1000:.1f} mm" if o in table.index else "-"
+            lines.append(f"| {label} | " + " | ".join(cells) + f" | {strain} | {travel} |")
+    return lines
 
 
 def evaluate(recs: dict[tuple[str, str], list[EpisodeRecord]], impact_note: str = "") -> list[dict[str, str]]:
