@@ -5,6 +5,13 @@ task is shaken (``TableShake`` 2 s into the first stroke) while the sponge and t
 
 * sponge: the three presets, the default sponge with less/more hysteresis, and with half/double its
   plateau stress (CLD 40 %);
+* thickness: the default sponge's foam at 20, 30 (the default), 45, 60 and 80 mm (``pad_thickness``);
+* mechanism (an ablation of the thickness effect, the suspected cause changed alone): an 80 mm pad whose
+  foam is stiffened by 80/30 (the 30 mm pad's initial stiffness with 80 mm of travel) and a 30 mm pad whose
+  foam is softened by 30/80 (the 80 mm pad's initial stiffness with 30 mm of travel); reported per run are
+  the pad's compression at the shake's start (``preload_compression``), its largest strain during the shake
+  (``max_strain``, against the densification strain ``densification_strain``) and the free decompression
+  travel (the preload compression) against the table's half stroke (``half_stroke``);
 * shake: the paper's disturbance 4 (A = 0.043 m, f = 2.12 Hz) with A read as peak to peak (as the
   environment does) and as half amplitude (0.086 m peak to peak), at 1.0, 1.5 and 2.12 Hz; and the
   paper's shake with a smooth onset (amplitude ramped in over its first cycle) to separate the shake's
@@ -16,6 +23,10 @@ estimate would have stopped it, and the analytic preload bound ``Lambda_z a_max`
 keep the end-effector on a table that accelerates down at ``a_max``) against the desired force F_d.
 
     python experiments/impact_study.py [--out experiments/impact] [--seeds 2] [--workers 2]
+        [--groups sponge,shake,thickness,mechanism] [--merge]
+
+``--groups`` runs only those case groups; ``--merge`` keeps the rows of the other groups already in
+``impact.csv`` (so one group can be rerun alone) and rewrites the tables and figures from the union.
 
 Writes ``impact.csv``, ``impact.png`` and the table ``experiments/impact/impact.md`` (into ``--out``, by default
 ``experiments/impact``) and ends with ``RESULT {json}``.
@@ -56,6 +67,11 @@ class Case:
     smooth_onset: bool = False
     preset: str = "sponge"
     foam: dict[str, float] | None = None
+    thickness: float | None = None  # m; None: the preset's
+
+
+THICKNESSES_MM: tuple[int, ...] = (20, 30, 45, 60, 80)
+DEFAULT_CLD40 = 2800.0  # Pa, the default sponge's (vicbench.robot.foam)
 
 
 def cases() -> list[Case]:
@@ -69,6 +85,11 @@ def cases() -> list[Case]:
                 continue  # the first case
             out.append(Case(f"A {a_pp} m p-p ({reading}), {f} Hz", "shake", amplitude_pp=a_pp, frequency=f))
     out.append(Case("paper shake, smooth onset", "shake", smooth_onset=True))
+    out += [Case(f"paper shake, {t} mm", "thickness", thickness=t / 1000.0) for t in THICKNESSES_MM]
+    out += [
+        Case("80 mm, 30 mm's stiffness", "mechanism", thickness=0.08, foam={"cld40": DEFAULT_CLD40 * 80 / 30}),
+        Case("30 mm, 80 mm's stiffness", "mechanism", thickness=0.03, foam={"cld40": DEFAULT_CLD40 * 30 / 80}),
+    ]
     return out
 
 
@@ -98,6 +119,8 @@ def _env_kwargs(case: Case) -> dict[str, Any]:
     from vicbench.robot.foam import FoamMaterial
 
     params: dict[str, Any] = {"safety_stop": False, "scene.sponge.preset": case.preset}
+    if case.thickness is not None:
+        params["scene.sponge.thickness"] = case.thickness
     if case.foam is not None:
         kw = dict(case.foam)
         if "cld40" in kw:
@@ -137,6 +160,16 @@ def run_one(job: tuple[Case, str, int]) -> dict[str, Any]:
     policy = make_policy(name, env, **pkw)
     obs, _ = env.reset(seed=seed)
     policy.reset(seed=seed)
+    plant = env.unwrapped.loop.plant
+    law = plant.foam.law
+    compression: list[float] = []
+    plant_step = plant.step
+
+    def step_and_log() -> None:  # the pad's compression each tick (the law's d)
+        plant_step()
+        compression.append(plant.foam.compression)
+
+    plant.step = step_and_log
     done = False
     while not done:
         obs, _, term, trunc, _ = env.step(policy.act(obs))
@@ -158,6 +191,10 @@ def run_one(job: tuple[Case, str, int]) -> dict[str, Any]:
     f_d = float(np.mean(rec.ref_force[win, 2]))
     upswing = (rec.t >= t0) & (rec.t < t0 + 0.5 / case.frequency)  # the table's first rise
     gaps = [a for a, b in _runs(~rec.in_contact[sub]) if b - a >= 5]
+    d = np.asarray(compression)
+    h = law.thickness
+    start = int(np.searchsorted(rec.t, t0))
+    preload = float(np.mean(d[max(0, start - 200) : start]))  # the last 0.2 s before the shake
     return {
         "case": case.name,
         "group": case.group,
@@ -166,6 +203,7 @@ def run_one(job: tuple[Case, str, int]) -> dict[str, Any]:
         "amplitude_pp": case.amplitude_pp,
         "frequency": case.frequency,
         "preset": case.preset,
+        "pad_thickness": h,
         "peak_force_z": float(np.max(np.abs(fz))),
         "time_above_fmax": float(np.count_nonzero(np.abs(rec.force_true[win]) > f_max) * 1e-3),
         "contact_losses": losses,
@@ -178,6 +216,12 @@ def run_one(job: tuple[Case, str, int]) -> dict[str, Any]:
         "first_loss_s": float(gaps[0] * 1e-3) if gaps else float("nan"),
         "mean_k_z": float(np.mean(rec.stiffness[win, 2])),
         "force_rmse_z": m["force_rmse_z"],
+        "preload_compression": preload,
+        "half_stroke": case.amplitude_pp / 2.0,
+        "max_strain": float(np.max(d[win]) / h),
+        "densification_strain": float(law.material.densification_strain),
+        "pad_limit_ticks": int(np.count_nonzero(rec.pad_limit[win])),
+        "foam_law_gap": float(m["foam_law_gap"]),
     }
 
 
@@ -193,11 +237,17 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--policies", default=",".join(POLICIES))
+    ap.add_argument("--groups", default="sponge,shake,thickness,mechanism", help="case groups to run")
+    ap.add_argument("--merge", action="store_true", help="keep the other groups' rows of an existing impact.csv")
     args = ap.parse_args()
     import pandas as pd
 
     labels = [p for p in args.policies.split(",") if p]
-    jobs = [(c, p, s) for c in cases() for p in labels for s in range(args.seeds)]
+    groups = [g for g in args.groups.split(",") if g]
+    known = sorted({c.group for c in cases()})
+    if set(groups) - set(known):
+        raise SystemExit(f"--groups: unknown group(s) {sorted(set(groups) - set(known))}; known: {known}")
+    jobs = [(c, p, s) for c in cases() if c.group in groups for p in labels for s in range(args.seeds)]
     start = time.perf_counter()
     with mp.get_context("spawn").Pool(args.workers) as pool:
         rows = []
@@ -208,7 +258,13 @@ def main() -> None:
                   f"losses {row['contact_losses']}", flush=True)  # fmt: skip
     df = pd.DataFrame(rows)
     args.out.mkdir(parents=True, exist_ok=True)
-    df.to_csv(args.out / "impact.csv", index=False)
+    old_csv = args.out / "impact.csv"
+    if args.merge and old_csv.is_file():
+        old = pd.read_csv(old_csv)
+        df = pd.concat([old[~old["group"].isin(groups)], df], ignore_index=True)
+    tmp = args.out / "impact.csv.tmp"
+    df.to_csv(tmp, index=False)
+    tmp.replace(old_csv)
     agg = (
         df.groupby(["group", "case", "policy"], sort=False)
         .agg(
@@ -237,7 +293,12 @@ def main() -> None:
     (args.out / "impact.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     _figure(df, args.out / "impact.png")
+    if (df["group"] == "thickness").any():
+        _thickness_figure(df, args.out / "impact_thickness.png")
     paper = agg[agg["case"] == "paper shake, sponge"].set_index("policy")
+    if paper.empty:
+        print("RESULT " + json.dumps({"runs": len(df), "seconds": round(time.perf_counter() - start, 1)}))
+        return
     result = {
         "runs": len(df),
         "seconds": round(time.perf_counter() - start, 1),
@@ -272,6 +333,37 @@ def _figure(df: Any, path: Path) -> None:
     axes[0].set_xlabel("Lambda_z a_max, preload needed to stay on the table (N)")
     axes[0].set_title("peak force vs the shake's inertial demand")
     axes[1].set_title("paper's shake: peak force per sponge")
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def _thickness_figure(df: Any, path: Path) -> None:
+    """Peak true F_z and the estimate's stop (would the safety stop have fired) against the pad's thickness."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sub = df[df["group"] == "thickness"].copy()
+    sub["mm"] = (sub["pad_thickness"] * 1000).round().astype(int)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for label, marker in zip(POLICIES, "osd^", strict=True):
+        g = sub[sub["policy"] == label].groupby("mm")
+        if not len(g):
+            continue
+        axes[0].plot(g["peak_force_z"].mean().index, g["peak_force_z"].mean().to_numpy(), marker=marker, label=label)
+        axes[1].plot(g["would_stop"].mean().index, g["would_stop"].mean().to_numpy(), marker=marker, label=label)
+    axes[0].axhline(60.0, color="k", ls="--", lw=1, label="F_max")
+    axes[0].set_ylabel("peak true F_z in the shake (N)")
+    axes[1].set_ylabel("share of runs the safety stop would end")
+    axes[1].set_ylim(-0.05, 1.05)
+    for ax in axes:
+        ax.set_xlabel("pad thickness (mm)")
+        ax.grid(alpha=0.3)
+    axes[0].set_title("paper's 2.12 Hz shake: peak force vs thickness")
+    axes[1].set_title("safety stop (estimate > F_max) vs thickness")
     axes[0].legend()
     fig.tight_layout()
     fig.savefig(path, dpi=120)
