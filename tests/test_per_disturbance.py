@@ -126,3 +126,25 @@ def test_summary_md_of_a_run_with_disturbance_windows_has_the_matrix(tmp_path: P
         )
         peak = np.mean(w["peak_force"])
         assert f"| {label} | stops {stops}/2, peak {peak:.1f} N" in md
+
+
+def test_a_sweep_varies_a_disturbance_named_in_a_per_disturbance_condition() -> None:
+    from vicbench.benchmark.sweep import SweepConfig
+    from vicbench.benchmark.sweep_plan import expand_sweep
+
+    doc = load_suite("per-disturbance").to_dict()
+    cond = "4_high_freq_shake"
+    doc.update(
+        conditions=[cond],
+        policies=["LS"],
+        seeds=1,
+        env_ids={cond: doc["env_ids"][cond]},
+        condition_kwargs={cond: doc["condition_kwargs"][cond]},
+        grid={f"disturbance.{cond}.frequency_range": [[2.0, 2.1], [2.1, 2.2]]},
+        disturbance_conditions=[cond],
+    )
+    plan = expand_sweep(SweepConfig.from_dict(doc))
+    ranges = [plan.suite.kwargs_for(v.name)["disturbances"][0]["frequency_range"] for v in plan.conditions]
+    assert ranges == [[2.0, 2.1], [2.1, 2.2]]
+    spec = plan.suite.kwargs_for(plan.conditions[0].name)["disturbances"][0]
+    assert spec["name"] == cond and spec["amplitude_range"] == [0.042, 0.044]  # the paper's spec, one field varied

@@ -28,7 +28,7 @@ import numpy as np
 
 from vicbench.benchmark.episode_task import EpisodeTask, suite_tasks
 from vicbench.benchmark.suite import PolicySpec, SuiteConfig
-from vicbench.benchmark.sweep import Axis, SweepConfig, find_disturbance
+from vicbench.benchmark.sweep import Axis, SweepConfig, find_disturbance, paper_program
 from vicbench.config_loading import merge_params, params_overrides
 from vicbench.errors import ConfigError
 
@@ -147,6 +147,8 @@ def _condition_kwargs(sweep: SweepConfig, base: str, values: dict[str, Any]) -> 
             if program is None:
                 given = kwargs.get("disturbances")
                 program = copy.deepcopy(list(given)) if isinstance(given, list) else list(sweep.resolved_program())
+                paper = {d.get("name"): d for d in paper_program()}
+                program = [dict(paper[d]) if isinstance(d, str) and d in paper else d for d in program]
             index = find_disturbance(program, axis.owner)
             if index is None:
                 raise ConfigError(f"{key}: no disturbance {axis.owner!r} in the program of condition {base!r}")
