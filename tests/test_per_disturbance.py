@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pandas as pd
 import pytest
-from test_benchmark_fake_env import fake_env_ids
+from fakes.cleaning_env import fake_env_ids
 
 import vicbench
 from vicbench.benchmark import PolicySpec, SuiteConfig, builtin_suites, load_suite, run_suite
@@ -129,8 +129,7 @@ def test_summary_md_of_a_run_with_disturbance_windows_has_the_matrix(tmp_path: P
 
 
 def test_a_sweep_varies_a_disturbance_named_in_a_per_disturbance_condition() -> None:
-    from vicbench.benchmark.sweep import SweepConfig
-    from vicbench.benchmark.sweep_plan import expand_sweep
+    from vicbench.benchmark.sweep import SweepConfig, expand_sweep
 
     doc = load_suite("per-disturbance").to_dict()
     cond = "4_high_freq_shake"
