@@ -241,6 +241,30 @@ def thickness_account(df: Any) -> list[str]:
             strain = f"{table.loc[o, 'max_strain']:.2f}" if o in table.index else "-"
             travel = f"{table.loc[o, 'preload_compression'] * 1000:.1f} mm" if o in table.index else "-"
             lines.append(f"| {label} | " + " | ".join(cells) + f" | {strain} | {travel} |")
+        keys = {
+            "thick": (g, (80, "OS")),
+            "stiff": (mg, ("80 mm, 30 mm's stiffness", "OS")),
+            "soft": (mg, ("30 mm, 80 mm's stiffness", "OS")),
+        }
+        if all(k in t.index for t, k in keys.values()):
+            v = {n: t.loc[k] for n, (t, k) in keys.items()}
+            eps_d = float(v["thick"]["densification_strain"])
+            half = float(v["thick"]["half_stroke"]) * 1000
+
+            def desc(r: Any) -> str:
+                return (
+                    f"travel {r['preload_compression'] * 1000:.1f} mm, {r['contact_losses']:.0f} contact losses, "
+                    f"strain {r['max_strain']:.2f}: {r['peak_force_z']:.0f} N"
+                )
+
+            lines += [
+                "",
+                f"For OS a low peak needs both: free decompression travel near the table's half stroke "
+                f"({half:.1f} mm), so the pad stays on the table on the downswing, and a strain on the upswing well "
+                f"below densification (eps_D = {eps_d:.2f}). The 80 mm pad has both ({desc(v['thick'])}); with the "
+                f"30 mm pad's stiffness it stays far from densification but loses the travel ({desc(v['stiff'])}); "
+                f"the 30 mm pad with the 80 mm pad's stiffness has the travel but bottoms out ({desc(v['soft'])}).",
+            ]
     return lines
 
 
