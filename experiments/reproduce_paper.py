@@ -537,7 +537,7 @@ def main() -> None:
         lines += ["", "## Where the simulation differs", ""]
         lines += [f"* Finding {i}: {note}" for i, note in notes]
     lines += ["", *impact_section]
-    thickness_md = HERE / "thickness" / "thickness.md"
+    thickness_md = HERE / "thickness/thickness.md"
     if thickness_md.is_file():  # written by experiments/thickness_study.py
         lines += ["", thickness_md.read_text().strip()]
     lines += [
