@@ -14,6 +14,12 @@ A resumed run continues from the last checkpoint (model, optimiser and replay
 buffer); it is a valid continuation, not bit-identical to an uninterrupted run
 (the environments restart their episodes). Evaluation rows written after the
 checkpoint by the killed run are dropped, so no row mixes two histories.
+
+A run stops at exactly ``steps`` decisions (``num_timesteps``), resumed or not:
+checkpoints and evaluations happen between rollouts (where the model, its step
+count and its replay buffer agree), and PPO's last rollout is cut at ``steps``
+(a cut rollout is not trained on). ``steps`` is the only setting a rerun may
+change: raising it on the same ``OUT`` continues training from the checkpoint.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ from typing import Any
 import numpy as np
 
 import vicbench
+from vicbench.config_loading import from_mapping
 from vicbench.errors import ConfigError
 from vicbench.io_atomic import atomic_write_bytes, atomic_write_text
 from vicbench.rl.config import EVAL_SEED_BASE, TrainConfig
@@ -88,14 +95,14 @@ def _new_model(config: TrainConfig, vec: Any) -> Any:
     cls = getattr(sb3, _ALGO_CLASS[config.algo])
     kwargs: dict[str, Any] = {"seed": config.seed, "device": "cpu", "verbose": 0}
     arch = list(config.net_arch)
+    kwargs["batch_size"] = config.mini_batch
     if config.algo == "ppo":
         kwargs["policy_kwargs"] = {"net_arch": {"pi": arch, "vf": arch}}
-        kwargs["n_steps"] = max(16, min(2048, config.steps // config.envs))
-        kwargs["batch_size"] = min(64, kwargs["n_steps"] * config.envs)
+        kwargs["n_steps"] = config.n_steps  # the rollout n_steps * envs is a multiple of batch_size (TrainConfig)
     else:
         kwargs["policy_kwargs"] = {"net_arch": arch}
-        kwargs["buffer_size"] = max(1000, min(config.steps, 1_000_000))
-        kwargs["learning_starts"] = min(config.learning_starts, max(config.steps - 1, 0))
+        kwargs["buffer_size"] = config.buffer_size
+        kwargs["learning_starts"] = config.learning_starts
     return cls("MlpPolicy", vec, **kwargs)
 
 
@@ -140,6 +147,7 @@ class _Run:
         self.wall_before = 0.0
         self.t0 = time.perf_counter()
         self.progress = progress
+        self.pool: Any = None
         self.bar: Any = None
         self.last_eval_steps = -1
         self.last_summary: dict[str, float] = {}
@@ -190,10 +198,12 @@ class _Run:
             atomic_write_bytes(self.ckpt / files["replay"], rb.getvalue())
         state = {"steps": steps, "wall_s": self.wall(), "files": files, "config": self.config.to_dict()}
         atomic_write_text(self.ckpt / "state.json", json.dumps(state, indent=2))
+        # every older model/replay file, also one a run killed between these two writes left behind
+        stale = {p.name for pat in ("model-*.zip", "replay-*.pkl") for p in self.ckpt.glob(pat)}
         if old:
-            for name in old.get("files", {}).values():
-                if name not in files.values():
-                    (self.ckpt / name).unlink(missing_ok=True)
+            stale |= set(old.get("files", {}).values())
+        for name in stale - set(files.values()):
+            (self.ckpt / name).unlink(missing_ok=True)
 
     def evaluate(self, model: Any) -> dict[str, float]:
         c = self.config
@@ -204,7 +214,16 @@ class _Run:
         def predict(obs: np.ndarray) -> np.ndarray:
             return model.predict(obs, deterministic=True)[0]
 
-        rows = evaluate(predict, lambda cond: _make_env(c, cond, c.eval_seconds), c.eval_conditions, seeds)
+        if self.pool is None:
+            rows = evaluate(predict, lambda cond: _make_env(c, cond, c.eval_seconds), c.eval_conditions, seeds)
+        else:  # one episode per task, in the serial order; the episodes are deterministic, so the rows are too
+            buf = io.BytesIO()
+            model.save(buf)
+            path = self.ckpt / "eval-model.zip"
+            self.ckpt.mkdir(parents=True, exist_ok=True)
+            atomic_write_bytes(path, buf.getvalue())
+            tasks = [(str(path), c.to_dict(), cond, seed) for cond in c.eval_conditions for seed in seeds]
+            rows = [row for part in self.pool.map(_eval_task, tasks) for row in part]
         steps = int(model.num_timesteps)
         for r in rows:
             r["steps"] = steps
@@ -214,6 +233,25 @@ class _Run:
         self.last_eval_steps = steps
         self.last_summary = summarize(rows)
         return self.last_summary
+
+
+def _eval_task(task: tuple[str, dict[str, Any], str, int]) -> list[dict[str, Any]]:
+    """One evaluation episode in a worker process: ``(model file, config dict, condition, seed)``."""
+    path, config_dict, condition, seed = task
+    config = from_mapping(TrainConfig, config_dict)
+    model = getattr(_sb3(), _ALGO_CLASS[config.algo]).load(path, device="cpu")
+    return evaluate(
+        lambda obs: model.predict(obs, deterministic=True)[0],
+        lambda cond: _make_env(config, cond, config.eval_seconds),
+        [condition],
+        [seed],
+    )
+
+
+def _eval_init() -> None:
+    import torch
+
+    torch.set_num_threads(1)
 
 
 def _callback(run: _Run) -> Any:
@@ -232,27 +270,42 @@ def _callback(run: _Run) -> Any:
             self.next_eval = (n // c.eval_every + 1) * c.eval_every if c.eval_every else math.inf
             self.next_ckpt = (n // c.checkpoint_every + 1) * c.checkpoint_every if c.checkpoint_every else math.inf
 
-        def _on_step(self) -> bool:
+        def _on_rollout_start(self) -> None:
+            # Between two rollouts every collected transition has been trained on (PPO) or stored in the
+            # replay buffer (SAC/TD3): the model, its num_timesteps and the buffer agree, so a checkpoint here
+            # resumes exactly where it was taken, and an evaluation here scores what was trained so far.
             n = self.model.num_timesteps
-            if run.bar is not None:
-                run.bar.update(n - run.bar.n)
-            if n >= c.steps:  # the last update comes after this call: evaluate and save after learn()
-                return True
+            if n >= c.steps:  # the final evaluation and checkpoint come after learn()
+                return
             if n >= self.next_eval:
                 summary = run.evaluate(self.model)
                 if run.bar is not None and summary:
                     run.bar.set_postfix(rmse=f"{summary['force_rmse_z']:.2f}", ok=f"{summary['success_rate']:.2f}")
-                self.next_eval += c.eval_every
+                self.next_eval = (n // c.eval_every + 1) * c.eval_every
             if n >= self.next_ckpt:
                 run.checkpoint(self.model)
-                self.next_ckpt += c.checkpoint_every
+                self.next_ckpt = (n // c.checkpoint_every + 1) * c.checkpoint_every
+
+        def _on_step(self) -> bool:
+            n = self.model.num_timesteps
+            if run.bar is not None:
+                run.bar.update(n - run.bar.n)
+            if n >= c.steps and c.algo == "ppo":
+                # Stop at exactly `steps` decisions: a rollout cut short here is not trained on (PPO
+                # trains on whole rollouts only); a rollout that ends here still gets its update.
+                return int(self.locals.get("n_steps", 0)) + 1 >= int(self.locals.get("n_rollout_steps", 0))
             return True
 
     return Periodic()
 
 
-def train(config: TrainConfig, out: str | Path, *, progress: bool = True, command: str = "") -> TrainResult:
+def train(
+    config: TrainConfig, out: str | Path, *, progress: bool = True, command: str = "", eval_workers: int = 1
+) -> TrainResult:
     """Train (or resume training) ``config`` into the run directory ``out`` (module docstring).
+
+    ``eval_workers > 1`` runs the evaluation episodes in that many processes (the same rows as
+    one process: every episode is deterministic); it is not part of the run's config.
 
     Raises:
         ConfigError: ``out`` holds a run with a different config, or a broken checkpoint.
@@ -265,21 +318,34 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
     cfg_path = out / "config.json"
     if cfg_path.is_file():
         try:
-            saved = json.loads(cfg_path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
+            saved = from_mapping(TrainConfig, json.loads(cfg_path.read_text(encoding="utf-8"))).resume_key()
+        except (OSError, json.JSONDecodeError, ConfigError, TypeError) as exc:
             raise ConfigError(f"train: cannot read {str(cfg_path)!r} ({exc})") from exc
-        if saved != config.to_dict():
-            diff = sorted(k for k in set(saved) | set(config.to_dict()) if saved.get(k) != config.to_dict().get(k))
+        mine = config.resume_key()
+        if saved != mine:
+            diff = sorted(k for k in set(saved) | set(mine) if saved.get(k) != mine.get(k))
             raise ConfigError(
                 f"train: {str(out)!r} holds a run with a different config (differs in {diff}); "
-                "use another --out or the same arguments to resume"
+                "use another --out, or the same arguments (--steps may be raised) to resume"
             )
-    else:
-        atomic_write_text(cfg_path, json.dumps(config.to_dict(), indent=2))
     torch.set_num_threads(1)
+    if isinstance(eval_workers, bool) or not isinstance(eval_workers, int) or not 1 <= eval_workers <= 64:
+        raise ConfigError(f"train: eval_workers must be an integer in [1, 64], got {eval_workers!r}")
     run = _Run(config, out, progress)
     state = run.state()
+    if state is not None and int(state["steps"]) > config.steps:
+        raise ConfigError(
+            f"train.steps: {str(out)!r} is already trained to {int(state['steps'])} decisions; "
+            f"--steps {config.steps} cannot undo that (use --steps >= {int(state['steps'])} or another --out)"
+        )
+    atomic_write_text(cfg_path, json.dumps(config.to_dict(), indent=2))
     vec = _vec_env(config)
+    if eval_workers > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = multiprocessing.get_context("forkserver")
+        run.pool = ProcessPoolExecutor(eval_workers, mp_context=ctx, initializer=_eval_init)
     try:
         cls = getattr(sb3, _ALGO_CLASS[config.algo])
         if state is not None:
@@ -291,6 +357,10 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
             run.wall_before = float(state.get("wall_s", 0.0))
             run.load_rows(resumed)
             run.write_rows()
+            done = [r for r in run.rows if int(r["steps"]) == resumed]
+            if done:  # the checkpoint's evaluation is on disk: a rerun with nothing to train does not redo it
+                run.last_eval_steps = resumed
+                run.last_summary = summarize([_parsed(r) for r in done])
         else:
             model = _new_model(config, vec)
             resumed = 0
@@ -309,6 +379,9 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
     finally:
         if run.bar is not None:
             run.bar.close()
+        if run.pool is not None:
+            run.pool.shutdown()
+            (run.ckpt / "eval-model.zip").unlink(missing_ok=True)
         vec.close()
     buf = io.BytesIO()
     model.save(buf)
@@ -324,7 +397,12 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
         "env_params": _params_dict(probe.unwrapped.params),
         "reward": config.reward.to_dict(),
         "obs_scales": dict(OBS_SCALES),
-        "action_map": "k = k_min + (a + 1) / 2 (k_max - k_min), a in [-1, 1]^3",
+        "action_map": (
+            "k = k_min + (a + 1) / 2 (k_max - k_min), a in [-1, 1]^3"
+            if config.residual is None
+            else f"k = clip(k_{config.residual} + {config.residual_scale:g} a, k_min, k_max), a in [-1, 1]^3"
+        ),
+        "residual": config.residual,
         "versions": _versions(),
         "steps": int(model.num_timesteps),
         "hours_of_experience": int(model.num_timesteps) * run.control_dt / 3600.0,
@@ -335,6 +413,16 @@ def train(config: TrainConfig, out: str | Path, *, progress: bool = True, comman
     probe.close()
     atomic_write_text(out / "model.json", json.dumps(meta, indent=2, default=float))
     return TrainResult(model_path, int(model.num_timesteps), run.wall(), resumed, final)
+
+
+def _parsed(row: dict[str, Any]) -> dict[str, Any]:
+    """An ``evaluations.csv`` row read back, with the fields :func:`summarize` uses as numbers and bools."""
+    return {
+        "force_rmse_z": float(row["force_rmse_z"]),
+        "success": str(row["success"]) == "True",
+        "safety_stop": str(row["safety_stop"]) == "True",
+        "return": float(row["return"]),
+    }
 
 
 def _params_dict(params: Any) -> dict[str, Any]:
