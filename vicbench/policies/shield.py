@@ -257,6 +257,9 @@ class ShieldedPolicy:
     statistics prefixed ``inner_``.
     """
 
+    suffix: str = SHIELD_SUFFIX
+    """Appended to the wrapped policy's name (a subclass with another projection has its own)."""
+
     def __init__(
         self, policy: StiffnessPolicy, env: Any, reserve: float | None = None, mass: float = DEFAULT_MASS
     ) -> None:
@@ -277,7 +280,7 @@ class ShieldedPolicy:
         self._k_max = np.array(qp.k_max, dtype=np.float64)
         self._low, self._high = action_bounds(env)
         self._slack = BOUND_TOLERANCE * np.maximum(1.0, np.maximum(np.abs(self._low), np.abs(self._high)))
-        self.name = f"{getattr(policy, 'name', type(policy).__name__)}{SHIELD_SUFFIX}"
+        self.name = f"{getattr(policy, 'name', type(policy).__name__)}{self.suffix}"
         self._clear()
 
     def _clear(self) -> None:
@@ -314,7 +317,7 @@ class ShieldedPolicy:
                 f"[{self._low.tolist()}, {self._high.tolist()}] (the shield projects passive proposals, "
                 "it does not repair broken ones)"
             )
-        k = project_onto_tank_set(proposal, row, self._k_max)
+        k = self._project(proposal, row)
         self._decisions += 1
         if k is not proposal:
             change = float(np.linalg.norm(k - proposal))
@@ -323,6 +326,10 @@ class ShieldedPolicy:
                 self._sum_change += change
                 self._max_change = max(self._max_change, change)
         return k
+
+    def _project(self, proposal: np.ndarray, row: TankRow) -> np.ndarray:
+        """The proposal made to satisfy ``row``: :func:`project_onto_tank_set` (``proposal`` itself if it does)."""
+        return project_onto_tank_set(proposal, row, self._k_max)
 
     def episode_stats(self) -> dict[str, Any]:
         """How often and how much the shield changed the proposals this episode (and the inner stats)."""

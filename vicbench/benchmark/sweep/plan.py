@@ -29,7 +29,7 @@ import numpy as np
 
 from vicbench.benchmark.episode_task import EpisodeTask, suite_tasks
 from vicbench.benchmark.suite import PolicySpec, SuiteConfig
-from vicbench.benchmark.sweep.config import DISTURBED_ENV_SUFFIX, Axis, SweepConfig, find_disturbance
+from vicbench.benchmark.sweep.config import DISTURBED_ENV_SUFFIX, Axis, SweepConfig, find_disturbance, paper_program
 from vicbench.config_loading import merge_params, params_overrides
 from vicbench.errors import ConfigError
 
@@ -160,7 +160,8 @@ def _condition_kwargs(sweep: SweepConfig, base: str, values: dict[str, Any]) -> 
                 own = sweep.program_for(base)
                 if own is None:  # refused at load (SweepConfig); a hand-built config gets the same message
                     raise ConfigError(f"{key}: condition {base!r} has no fixed disturbance program to vary")
-                program = list(own)
+                paper = {d.get("name"): d for d in paper_program()}
+                program = [dict(paper[d]) if isinstance(d, str) and d in paper else d for d in own]
             index = find_disturbance(program, axis.owner)
             if index is None:
                 raise ConfigError(f"{key}: no disturbance {axis.owner!r} in the program of condition {base!r}")
