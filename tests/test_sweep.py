@@ -273,7 +273,7 @@ def test_cli_runs_a_sweep_extends_it_and_reports_it(tmp_path: Path, capsys: pyte
     assert "3 episode(s) run, 3 resumed" in capsys.readouterr().err
     (out / "sweep_summary.md").unlink()
     assert main(["report", str(out), "--no-figures"]) == 0
-    assert (out / "sweep_summary.md").is_file() and "| OS | disturbed | 800.0 |" in capsys.readouterr().out
+    assert (out / "sweep_summary.md").is_file() and "| OS | disturbed | 800 |" in capsys.readouterr().out
     assert main([*base, "--policies", "LS"]) == 2
     assert "--policies cannot be combined with a sweep file" in capsys.readouterr().err
 
