@@ -35,3 +35,23 @@ def test_the_subpackage_links_point_at_the_top_level_folders():
         link = ROOT / "vicbench" / name
         assert link.is_symlink(), f"vicbench/{name} must be a committed link to ../{name}"
         assert link.resolve() == (ROOT / name).resolve()
+
+
+def test_pyproject_installs_every_subpackage_of_the_source_tree():
+    import tomllib
+
+    declared = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {
+        ".".join(init.parent.relative_to(ROOT).parts)
+        for init in (ROOT / "vicbench").glob("**/__init__.py")  # follows the committed links
+        if "__pycache__" not in init.parts
+    }
+    for name in ("envs", "assets", "configs"):  # glob does not descend into links: add their subpackages
+        found |= {
+            ".".join(("vicbench", name, *init.parent.relative_to(ROOT / name).parts))
+            for init in (ROOT / name).glob("**/__init__.py")
+            if "__pycache__" not in init.parts
+        }
+    assert found == declared, (
+        f"in the tree, not installed: {sorted(found - declared)}; declared, absent: {sorted(declared - found)}"
+    )

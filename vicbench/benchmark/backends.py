@@ -35,6 +35,7 @@ import logging
 import os
 import socket
 import sys
+import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -297,7 +298,11 @@ class RayBackend:
                 old = os.environ.get("PYTHONPATH")
                 os.environ["PYTHONPATH"] = _driver_pythonpath()  # workers import what the driver can
                 try:
-                    ray.init(address="local", num_cpus=self.workers, **kwargs)
+                    # Ray puts the driver's working directory first on its workers' path unless the job has a
+                    # working_dir: an empty one keeps a source checkout in the cwd from replacing the package the
+                    # driver imported (relative file names are resolved on the driver, so nothing is lost).
+                    with tempfile.TemporaryDirectory(prefix="vicbench-ray-") as empty:
+                        ray.init(address="local", num_cpus=self.workers, runtime_env={"working_dir": empty}, **kwargs)
                 finally:
                     if old is None:
                         os.environ.pop("PYTHONPATH", None)
