@@ -1,160 +1,215 @@
-"""Cost of the environment step against raw ``mujoco.mj_step``, all measured in one run.
+"""Cost of whole episodes against raw ``mujoco.mj_step`` on the same trajectory, and the start-up times.
 
-Every figure is microseconds per control tick (per decision for ``decision20``), taken at a contact
-state in the first stroke (``--start`` s into the episode, the sponge on the table), with the
-environment's own model:
+Episodes (seed 0, ``gym.make``, the nominal condition, the whole task unless ``--seconds``):
 
-* ``mj_step``: raw ``mujoco.mj_step`` on a copy of the environment's ``MjData`` (the reference). Its cost
-  depends on the contact state (sliding contact costs ~4x free motion), so it is timed on a copy of each
-  environment's own data, every round, and each figure is divided by the raw step of its own state;
-  ``mj_step_us`` is the constant-k environment's;
-* ``tick``: the bare closed-loop tick (:meth:`vicbench.closed_loop.ClosedLoop.tick`: controller + physics);
 * ``env_step``: ``env.step(k)`` at constant k = k_min, ``decision_every = 1``;
-* ``os_loop``: ``env.step(policy.act(obs))`` with the paper's OS policy (exact QP);
-* ``decision20``: ``env.step(k)`` with ``decision_every = 20`` (the RL setting), per decision.
+* ``os_step``: ``env.step(policy.act(obs))`` with the paper's OS policy (exact QP), ``decision_every = 1``;
+* ``decision20``: ``env.step(k)`` at constant k with ``decision_every = 20`` (the RL setting), per tick.
 
-The five are timed in interleaved blocks (``--repeats`` rounds of ``--block`` ticks) so load from other
-processes hits all of them alike; each figure is the median over rounds, its ratio is to the median
-``mj_step`` of the same run. The machine is shared: run it twice and read the spread.
-Ends with ``RESULT {json}`` (``mj_step_us``, ``tick_us``, ``env_step_us``, ``os_loop_us``,
-``decision20_us`` and their ``*_ratio``).
+Each episode is cut into blocks of ``--block`` ticks. Before a block the environment's ``MjData`` is copied;
+the block's env steps are timed; then raw ``mujoco.mj_step`` is timed for as many ticks from that copy (the
+same contact state, the controls held). Both are summed over the episode and the figure is their ratio:
+the raw step's cost changes with the contact state (sliding contact costs several times free motion), so
+only the same trajectory gives a fair reference. Load from other processes hits both alike within a block.
 
-    python experiments/bench_env.py [--block 500] [--repeats 9] [--start 2.5]
+Start-up (fresh processes): ``import vicbench`` + ``gym.make`` + ``reset`` + the first ``step``, with the
+kernel cache warm (``first_step_warm_s``, the median of ``--startup-repeats`` runs) and empty
+(``first_step_cold_s``, a new ``NUMBA_CACHE_DIR``), and ``vicbench teach`` + ``vicbench learn`` as in a
+fresh install (``teach_learn_s``: empty kernel cache, 3 demonstrations; ``--skip-teach`` leaves it out).
+
+Prints the machine (CPU model, cores) and ``os.getloadavg()`` before and after, a table with the goals, and
+ends with ``RESULT {json}`` (``env_step_ratio``, ``os_step_ratio``, ``decision20_per_tick_ratio``, their
+``*_us`` per tick and ``*_mj_step_us``, ``first_step_warm_s``, ``first_step_cold_s``, ``teach_learn_s``,
+``loadavg_start``/``loadavg_end``). Absolute microseconds depend on the machine and its load: read the ratios.
+
+    python experiments/bench_env.py [--block 200] [--seconds S] [--skip-teach] [--skip-startup]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import mujoco
+import numpy as np
 
 import vicbench
 from vicbench.policies import make_policy
 
+GOALS = {
+    "env_step_ratio": ("env.step, constant k, whole nominal episode", "<= 4x"),
+    "os_step_ratio": ("OS act + env.step, whole nominal episode", "<= 5x"),
+    "decision20_per_tick_ratio": ("decision_every=20, whole episode, per tick", "<= 2x"),
+    "first_step_warm_s": ("import + make + reset + first step, warm cache", "<= 1.5 s"),
+    "first_step_cold_s": ("the same with an empty kernel cache", "<= 10 s"),
+    "teach_learn_s": ("vicbench teach + learn, fresh install", "< 60 s"),
+}
+_LIMITS = {
+    "env_step_ratio": 4.0,
+    "os_step_ratio": 5.0,
+    "decision20_per_tick_ratio": 2.0,
+    "first_step_warm_s": 1.5,
+    "first_step_cold_s": 10.0,
+    "teach_learn_s": 60.0,
+}
 
-def _to_contact(env: gym.Env, start_s: float) -> dict:
-    """Reset (seed 0) and step at k_min until ``start_s`` s into the episode; return the last observation."""
+_FIRST_STEP = """
+import time
+t0 = time.perf_counter()
+import gymnasium as gym
+import vicbench
+env = gym.make(vicbench.ENV_IDS["nominal"])
+env.reset(seed=0)
+env.step(env.action_space.low)
+print(time.perf_counter() - t0)
+"""
+
+
+def machine() -> str:
+    """CPU model and core count (Linux /proc/cpuinfo, else platform)."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}, MuJoCo {mujoco.__version__}"
+
+
+def episode_ratio(
+    env: gym.Env, act: Callable[[Any], np.ndarray], block: int, every: int, seconds: float | None
+) -> dict[str, float]:
+    """Time a whole episode in blocks against raw mj_step from each block's start state; per-tick figures."""
     u = env.unwrapped
-    obs, _ = env.reset(seed=0)
-    k = u.action_space.low.copy()
-    every = u.params.decision_every
-    for _ in range(round(start_s / (u.params.dt * every))):
-        obs, *_ = env.step(k)
-    if not u.loop.plant.in_contact():
-        raise RuntimeError(f"benchmark state at t = {start_s} s is not in contact")
-    return obs
+    model = u.loop.plant.model
+    data = u.loop.plant.data
+    raw = mujoco.MjData(model)
+    obs, info = env.reset(seed=0)
+    decisions_per_block = max(1, block // every)
+    env_s = raw_s = 0.0
+    ticks = 0
+    done = False
+    limit = None if seconds is None else round(seconds / u.params.dt)
+    while not done:
+        mujoco.mj_copyData(raw, model, data)
+        t_before = info["ticks"]
+        t0 = time.perf_counter()
+        for _ in range(decisions_per_block):
+            obs, _r, terminated, truncated, info = env.step(act(obs))
+            if terminated or truncated:
+                done = True
+                break
+        env_s += time.perf_counter() - t0
+        n = info["ticks"] - t_before
+        t0 = time.perf_counter()
+        for _ in range(n):
+            mujoco.mj_step(model, raw)
+        raw_s += time.perf_counter() - t0
+        ticks += n
+        if limit is not None and ticks >= limit:
+            done = True
+    return {"ratio": env_s / raw_s, "us": env_s / ticks * 1e6, "mj_step_us": raw_s / ticks * 1e6, "ticks": ticks}
 
 
-def _time_block(fn: Callable[[], None], n: int) -> float:
-    t0 = time.perf_counter()
-    for _ in range(n):
-        fn()
-    return (time.perf_counter() - t0) / n * 1e6
+def _child_env(cache_dir: str | None) -> dict[str, str]:
+    env = dict(os.environ)
+    root = str(Path(vicbench.__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    return env
+
+
+def first_step_s(cache_dir: str | None) -> float:
+    """import + gym.make + reset + first step in a fresh process (its own clock), s."""
+    out = subprocess.run(
+        [sys.executable, "-c", _FIRST_STEP], env=_child_env(cache_dir), capture_output=True, text=True, check=True
+    )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def teach_learn_s(cache_dir: str) -> float:
+    """``vicbench teach --out D`` then ``vicbench learn D --out M`` in fresh processes, wall s."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = _child_env(cache_dir)
+        t0 = time.perf_counter()
+        for args in (["teach", "--out", f"{tmp}/demos"], ["learn", f"{tmp}/demos", "--out", f"{tmp}/model.npz"]):
+            subprocess.run(
+                [sys.executable, "-m", "vicbench.cli", *args], env=env, capture_output=True, text=True, check=True
+            )
+        return time.perf_counter() - t0
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--block", type=int, default=500, help="ticks per timing block")
-    ap.add_argument("--repeats", type=int, default=9, help="interleaved rounds; medians are reported")
-    ap.add_argument("--start", type=float, default=2.5, help="s into the episode where timing starts (stroke 1)")
+    ap.add_argument("--block", type=int, default=200, help="ticks per timing block (default 200)")
+    ap.add_argument("--seconds", type=float, default=None, help="cut each episode after this many s (default: whole)")
+    ap.add_argument("--startup-repeats", type=int, default=3, help="warm start-up runs; the median is reported")
+    ap.add_argument("--skip-startup", action="store_true", help="leave out the start-up figures")
+    ap.add_argument("--skip-teach", action="store_true", help="leave out teach + learn")
     args = ap.parse_args()
+    print(f"machine: {machine()}")
+    load_start = os.getloadavg()
+    print(f"load average at start (1, 5, 15 min): {load_start[0]:.2f} {load_start[1]:.2f} {load_start[2]:.2f}")
+    result: dict[str, Any] = {}
+    if not args.skip_startup:
+        with tempfile.TemporaryDirectory() as cold:
+            result["first_step_cold_s"] = round(first_step_s(cold), 3)  # fills the cold cache once
+        result["first_step_warm_s"] = round(
+            statistics.median(first_step_s(None) for _ in range(max(1, args.startup_repeats))), 3
+        )
+    if not args.skip_teach:
+        with tempfile.TemporaryDirectory() as cold:
+            result["teach_learn_s"] = round(teach_learn_s(cold), 2)
+
     env_id = vicbench.ENV_IDS["nominal"]
-    n, rounds = args.block, args.repeats
-    total_s = args.start + n * rounds * 1e-3
-    env_end = gym.make(env_id).unwrapped.reference.windows[0][1]
-    if total_s > env_end:
-        raise SystemExit(f"--start + block * repeats ms = {total_s:.2f} s leaves the first stroke (ends {env_end} s)")
-
-    # env.step at constant k
     env = gym.make(env_id)
-    _to_contact(env, args.start)
     k = env.unwrapped.action_space.low.copy()
-
-    def env_step() -> None:
-        env.step(k)
-
-    # OS act + env.step
-    env_os = gym.make(env_id)
-    policy = make_policy("OS", env_os)
+    figures = {"env_step": episode_ratio(env, lambda _obs: k, args.block, 1, args.seconds)}
+    env.close()
+    env = gym.make(env_id)
+    policy = make_policy("OS", env)
     policy.reset(0)
-    obs_box = [_to_contact(env_os, args.start)]
+    figures["os_step"] = episode_ratio(env, policy.act, args.block, 1, args.seconds)
+    env.close()
+    env = gym.make(env_id, decision_every=20)
+    figures["decision20_per_tick"] = episode_ratio(env, lambda _obs: k, args.block, 20, args.seconds)
+    env.close()
+    for name, f in figures.items():
+        result[f"{name}_ratio"] = round(f["ratio"], 3)
+        result[f"{name}_us"] = round(f["us"], 2)
+        result[f"{name}_mj_step_us"] = round(f["mj_step_us"], 2)
+        result[f"{name}_ticks"] = int(f["ticks"])
+    load_end = os.getloadavg()
+    result["loadavg_start"] = [round(v, 2) for v in load_start]
+    result["loadavg_end"] = [round(v, 2) for v in load_end]
+    result["machine"] = machine()
 
-    def os_loop() -> None:
-        obs_box[0] = env_os.step(policy.act(obs_box[0]))[0]
-
-    # decision_every = 20
-    env20 = gym.make(env_id, decision_every=20)
-    _to_contact(env20, args.start)
-
-    def decision20() -> None:
-        env20.step(k)
-
-    # the bare tick on a fourth environment's closed loop (same model, same contact state)
-    env_tick = gym.make(env_id)
-    _to_contact(env_tick, args.start)
-    u = env_tick.unwrapped
-    loop = u.loop
-    x_d = u.reference.trajectory.mean[round(args.start / u.params.dt), 0:3].copy()
-    rot_d = loop.tcp_pose()[1]
-
-    def tick() -> None:
-        loop.tick(x_d, rot_d, k)
-
-    # raw mj_step on a copy of an env's data, re-copied before every block
-    model = env.unwrapped.loop.plant.model
-    raw = mujoco.MjData(model)
-
-    def raw_block(source: gym.Env, ticks: int) -> float:
-        mujoco.mj_copyData(raw, model, source.unwrapped.loop.plant.data)
-        return _time_block(lambda: mujoco.mj_step(model, raw), ticks)
-
-    for fn in (env_step, os_loop, tick):  # warm up (first calls, caches)
-        fn()
-    names = ("mj_step", "tick", "env_step", "os_loop", "decision20")
-    times: dict[str, list[float]] = {name: [] for name in names}
-    raw_of: dict[str, list[float]] = {name: [] for name in names[1:]}
-    for _ in range(rounds):
-        for name, fn, source, ticks in (
-            ("tick", tick, env_tick, n),
-            ("env_step", env_step, env, n),
-            ("os_loop", os_loop, env_os, n),
-            ("decision20", decision20, env20, max(1, n // 20)),
-        ):
-            raw_of[name].append(raw_block(source, n))
-            times[name].append(_time_block(fn, ticks))
-        times["mj_step"].append(raw_of["env_step"][-1])
-    if not (env.unwrapped.loop.plant.in_contact() and env_os.unwrapped.loop.plant.in_contact()):
-        raise RuntimeError("left contact during the measurement; lower --block or --repeats")
-
-    med = {name: statistics.median(v) for name, v in times.items()}
-    mj = med["mj_step"]
-    own = {name: statistics.median(v) for name, v in raw_of.items()}  # raw mj_step at each env's own state
-    goals = {"tick": 3.0, "env_step": 4.0, "os_loop": 5.0, "decision20": 70.0}
-    labels = {
-        "mj_step": "raw mujoco.mj_step (reference)",
-        "tick": "bare closed-loop tick",
-        "env_step": "env.step, constant k",
-        "os_loop": "OS policy.act + env.step",
-        "decision20": "env.step, decision_every=20 (per decision)",
-    }
-    print(f"{rounds} interleaved rounds of {n} ticks at t = {args.start} s (contact, stroke 1); medians")
-    print(f"{'what':44s} {'us':>9s} {'own mj_step':>12s} {'x mj_step':>10s} {'goal':>6s} {'min..max us':>17s}")
-    for name, us in med.items():
-        ref = own.get(name, mj)
-        goal = f"{goals[name]:.0f}x" if name in goals else ""
-        spread = f"{min(times[name]):.1f}..{max(times[name]):.1f}"
-        print(f"{labels[name]:44s} {us:9.2f} {ref:12.2f} {us / ref:10.2f} {goal:>6s} {spread:>17s}")
-    result: dict[str, float] = {}
-    for name, us in med.items():
-        result[f"{name}_us"] = round(us, 3)
-    for name in ("tick", "env_step", "os_loop", "decision20"):
-        result[f"{name}_ratio"] = round(med[name] / own[name], 3)
-        result[f"{name}_mj_step_us"] = round(own[name], 3)
+    print(f"\n{'figure':52s} {'value':>9s} {'goal':>9s}  met")
+    for key, (label, goal) in GOALS.items():
+        if key not in result:
+            print(f"{label:52s} {'skipped':>9s} {goal:>9s}")
+            continue
+        value = result[key]
+        unit = "x" if key.endswith("ratio") else " s"
+        met = value <= _LIMITS[key] if key != "teach_learn_s" else value < _LIMITS[key]
+        print(f"{label:52s} {value:8.2f}{unit} {goal:>9s}  {'yes' if met else 'NO'}")
+    for name, f in figures.items():
+        print(f"  {name}: {f['us']:.1f} us/tick against raw mj_step {f['mj_step_us']:.1f} us/tick, {f['ticks']} ticks")
+    print(f"load average at end (1, 5, 15 min): {load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f}")
     print("RESULT " + json.dumps(result))
 
 
