@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import importlib.resources
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -364,3 +365,103 @@ def paper_disturbances(n_strokes: int = 6) -> tuple[DisturbanceSpec, ...]:
         HumanStop(name="5_human_stop_stroke", phase=8, delay=2.0, duration=1.5, duration_range=(1.0, 2.0)),
         HumanStop(name="6_human_stop_free", phase=last_return, delay=0.6, duration=1.0, duration_range=(0.8, 1.2)),
     )  # fmt: skip
+
+
+def disturbance_program(
+    condition: str, disturbances: Sequence[DisturbanceSpec | dict[str, Any]] | str | Path | None, n_strokes: int
+) -> tuple[DisturbanceSpec, ...]:
+    """The specs an environment runs: ``disturbances`` (specs, mappings or a YAML path) or the condition's own.
+
+    ``None`` gives none for ``"nominal"`` and the paper's six otherwise.
+    """
+    if isinstance(disturbances, (str, Path)):
+        return load_disturbances(disturbances)
+    if disturbances is not None:
+        if isinstance(disturbances, (bytes, Mapping)) or not isinstance(disturbances, Sequence):
+            raise ConfigError(
+                "disturbances: expected a list of disturbance specs or mappings, a YAML path or None, "
+                f"got {type(disturbances).__name__} {disturbances!r}"
+            )
+        out = []
+        for i, d in enumerate(disturbances):
+            if isinstance(d, Mapping):
+                out.append(disturbance_from_mapping(dict(d)))
+            elif isinstance(d, (TableLift, TableShake, HumanStop)):
+                out.append(d)
+            else:
+                raise ConfigError(
+                    f"disturbances[{i}]: expected a TableLift/TableShake/HumanStop or a mapping such as "
+                    f"{{'type': 'table_lift', 'phase': 0}}, got {type(d).__name__} {d!r}"
+                )
+        return tuple(out)
+    if condition == "nominal":
+        return ()
+    return paper_disturbances(n_strokes)
+
+
+def first_tick_at(t: float, dt: float) -> int:
+    """The first tick i >= 0 with ``i * dt >= t`` (the float product the tick loop computes)."""
+    i = max(0, math.ceil(t / dt))
+    while i > 0 and (i - 1) * dt >= t:
+        i -= 1
+    while i * dt < t:
+        i += 1
+    return i
+
+
+class DisturbanceSchedule:
+    """An episode's scheduled disturbances on the tick grid: which act at tick ``i``, and what they command.
+
+    A disturbance acts on the ticks ``[first_tick_at(t0), first_tick_at(t1))``. The active set is recomputed
+    only at the ticks where it changes (:attr:`next_change`), so an undisturbed tick costs one comparison.
+
+    Args:
+        scheduled: the episode's disturbances, with concrete numbers and times.
+        dt: the tick, s.
+        n_ticks: the episode's length in ticks (later changes are never reached).
+    """
+
+    def __init__(self, scheduled: Sequence[Scheduled], dt: float, n_ticks: int) -> None:
+        self.scheduled: tuple[Scheduled, ...] = tuple(scheduled)
+        self.dt = dt
+        self.windows: tuple[tuple[int, int], ...] = tuple(
+            (first_tick_at(d.t0, dt), first_tick_at(d.t1, dt)) for d in self.scheduled
+        )
+        """Per disturbance, its first tick and the first tick after it."""
+        changes: set[int] = set()
+        for window in self.windows:
+            changes.update(window)
+        self._changes = sorted(c for c in changes if c < n_ticks)
+        self._n_ticks = n_ticks
+        self.next_change = self._changes.pop(0) if self._changes else n_ticks
+        """The next tick at which :meth:`update` must run."""
+        self.active: list[tuple[int, Scheduled]] = []
+        """(index, disturbance) of those acting since the last :meth:`update`."""
+
+    def update(self, i: int) -> bool:
+        """Recompute the active set for tick ``i`` (call when ``i >= next_change``); True if any acts."""
+        w = self.windows
+        self.active = [(idx, d) for idx, d in enumerate(self.scheduled) if w[idx][0] <= i < w[idx][1]]
+        self.next_change = self._changes.pop(0) if self._changes else self._n_ticks
+        return bool(self.active)
+
+    def commands(self, t: float, pos: np.ndarray, vel: np.ndarray) -> tuple[float, np.ndarray, int]:
+        """The active disturbances at time ``t`` (TCP at ``pos``, ``vel``): table lift (m), human force (3,) (N)
+        and the index of the first one in its window (-1 if none)."""
+        lift = 0.0
+        human = np.zeros(3)
+        first = -1
+        for idx, d in self.active:
+            off = d.table_offset(t)
+            if off:
+                lift += off
+            f = d.human_force(t, pos, vel)
+            if f is not None:
+                human += f
+            if first < 0 and d.active(t):
+                first = idx
+        return lift, human, first
+
+    def name(self, index: int) -> str:
+        """The name of disturbance ``index`` ("" for -1)."""
+        return self.scheduled[index].name if index >= 0 else ""

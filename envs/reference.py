@@ -3,21 +3,27 @@
 The default model (``vicbench/data/reference_default.npz``) ships with the
 package and is regenerated from scratch by ``vicbench teach`` +
 ``vicbench learn`` with fixed seeds. GMR is precomputed on the 1 kHz control
-grid once per model file and cached per process.
+grid once per model file and cached per process and on disk (next to the compiled
+kernels, keyed by the model file's bytes and the code that evaluates it), so a new
+process loads the arrays instead of conditioning the mixture 62 000 times.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
 import importlib.resources
 import itertools
+import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from vicbench.errors import ConfigError
-from vicbench.learning import ReferenceTrajectory, load_model
+from vicbench.learning.model_io import load_model
+from vicbench.learning.reference import ReferenceTrajectory
 
 DEFAULT_REFERENCE = "reference_default.npz"
 
@@ -84,9 +90,81 @@ def _phase_of_tick(times: np.ndarray, windows: list[tuple[float, float]]) -> np.
     return phase
 
 
+_CODE = (
+    "envs/reference.py",
+    "learning/gmr.py",
+    "learning/reference.py",
+    "learning/gmm_model.py",
+    "learning/model_io.py",
+)
+
+
+def _disk_cache_path(path: str, threshold: float) -> Path | None:
+    """Where the evaluated reference of model file ``path`` is cached (None: no writable cache)."""
+    from vicbench.kernels.jit import CACHE_DIR
+
+    if CACHE_DIR is None:
+        return None
+    root = Path(str(importlib.resources.files("vicbench")))
+    h = hashlib.sha256(f"numpy {np.__version__} threshold {threshold!r}".encode())
+    for name in _CODE:
+        h.update((root / name).read_bytes())
+    h.update(Path(path).read_bytes())
+    return CACHE_DIR.parent / "vicbench-references" / f"{h.hexdigest()[:24]}.npz"
+
+
+def _read_cached(cache: Path, path: str) -> Reference | None:
+    try:
+        with np.load(cache) as z:
+            mean, std, phase, windows = z["mean"], z["force_std"], z["phase_of_tick"], z["windows"]
+            t_start, rate_hz = float(z["t_start"]), float(z["rate_hz"])
+    except (OSError, KeyError, ValueError):
+        return None
+    std.flags.writeable = False
+    phase.flags.writeable = False
+    slim = ReferenceTrajectory(t_start=t_start, rate_hz=rate_hz, mean=mean, covariance=None)
+    return Reference(slim, std, tuple((float(a), float(b)) for a, b in windows), phase, path)
+
+
+def _write_cached(cache: Path, ref: Reference) -> None:
+    """Write atomically (a temporary file renamed into place); a failure only costs the next process time."""
+    try:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=cache.parent, suffix=".tmp")
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(
+                f,
+                mean=ref.trajectory.mean,
+                force_std=ref.force_std,
+                phase_of_tick=ref.phase_of_tick,
+                windows=np.array(ref.windows, dtype=np.float64),
+                t_start=ref.trajectory.t_start,
+                rate_hz=ref.trajectory.rate_hz,
+            )
+        os.replace(tmp, cache)
+    except OSError:
+        Path(tmp).unlink(missing_ok=True)
+
+
 @functools.lru_cache(maxsize=4)
 def _load(path: str, threshold: float, stamp: tuple[int, int]) -> Reference:
     """``stamp`` (mtime_ns, size) makes a rewritten file a new cache entry."""
+    cache = _disk_cache_path(path, threshold)
+    if cache is not None and cache.is_file():
+        ref = _read_cached(cache, path)
+        if ref is not None:
+            return ref
+    ref = evaluate_reference(path, threshold)
+    if cache is not None:
+        _write_cached(cache, ref)
+    return ref
+
+
+def evaluate_reference(path: str, threshold: float) -> Reference:
+    """GMR of model file ``path`` on the 1 kHz grid, its force std and phases (no cache)."""
     model = load_model(path)
     traj = ReferenceTrajectory.from_model(model, rate_hz=1000.0, t_start=0.0)
     std = traj.std[:, 6:9].copy()

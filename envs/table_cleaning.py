@@ -34,68 +34,30 @@ import vicbench
 from vicbench.closed_loop import ClosedLoop
 from vicbench.control.momentum_observer import MomentumObserver
 from vicbench.envs.display import display_problem, human_render_available
-from vicbench.envs.disturbances import (
-    DisturbanceSpec,
-    HumanStop,
-    Scheduled,
-    TableLift,
-    TableShake,
-    disturbance_from_mapping,
-    load_disturbances,
-    paper_disturbances,
-)
+from vicbench.envs.disturbances import DisturbanceSchedule, DisturbanceSpec, TableShake, disturbance_program
 from vicbench.envs.interface import CONDITIONS as CONDITION_SPECS
 from vicbench.envs.interface import SafetySignal, observation_space
 from vicbench.envs.params import TableCleaningParams, resolve_params
 from vicbench.envs.random_program import RANDOM, draw_program
 from vicbench.envs.reference import Reference, load_reference
+from vicbench.envs.reward import DecisionTerms, decision_terms, weighted_reward
 from vicbench.episode_record import RECORD_FIELDS, EpisodeRecord
 from vicbench.errors import ConfigError
 from vicbench.kernels import env_tick as tick
 from vicbench.kernels import impedance as imp
+from vicbench.kernels.jit import announce_compile
 from vicbench.optimize import DampingModel
 from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
 
 CONDITIONS = tuple(c.name for c in CONDITION_SPECS)
 _NOISE_CHUNK = 1024
-
-
-def _first_tick_at(t: float, dt: float) -> int:
-    """The first tick i >= 0 with ``i * dt >= t`` (the float product the tick loop computes)."""
-    i = max(0, math.ceil(t / dt))
-    while i > 0 and (i - 1) * dt >= t:
-        i -= 1
-    while i * dt < t:
-        i += 1
-    return i
-
-
-def _disturbance_program(
-    condition: str, disturbances: Sequence[DisturbanceSpec | dict[str, Any]] | str | Path | None, n_strokes: int
-) -> tuple[DisturbanceSpec, ...]:
-    if isinstance(disturbances, (str, Path)):
-        return load_disturbances(disturbances)
-    if disturbances is not None:
-        if isinstance(disturbances, (bytes, Mapping)) or not isinstance(disturbances, Sequence):
-            raise ConfigError(
-                "disturbances: expected a list of disturbance specs or mappings, a YAML path or None, "
-                f"got {type(disturbances).__name__} {disturbances!r}"
-            )
-        out = []
-        for i, d in enumerate(disturbances):
-            if isinstance(d, Mapping):
-                out.append(disturbance_from_mapping(dict(d)))
-            elif isinstance(d, (TableLift, TableShake, HumanStop)):
-                out.append(d)
-            else:
-                raise ConfigError(
-                    f"disturbances[{i}]: expected a TableLift/TableShake/HumanStop or a mapping such as "
-                    f"{{'type': 'table_lift', 'phase': 0}}, got {type(d).__name__} {d!r}"
-                )
-        return tuple(out)
-    if condition == "nominal":
-        return ()
-    return paper_disturbances(n_strokes)
+ENV_KERNELS = tuple(
+    f"env_tick.{name}" for name in ("control", "observe", "observation", "clip_action", "begin_decision")
+) + ("observer.momentum",)
+"""The compiled entry points an episode calls (``module.function``): if one is not cached, the first episode
+compiles, and the environment says so."""
+_START_CONFIGURATIONS: dict[tuple[Any, ...], np.ndarray] = {}
+"""Start configuration per (robot, start position, seed posture): the IK runs once per process."""
 
 
 class Decision(NamedTuple):
@@ -198,7 +160,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             condition == RANDOM and disturbances is None
         )
         self.disturbance_specs = (
-            () if self._random_program else _disturbance_program(condition, disturbances, p.task.n_strokes)
+            () if self._random_program else disturbance_program(condition, disturbances, p.task.n_strokes)
         )
         self.control_dt = p.dt * p.decision_every
 
@@ -223,7 +185,9 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             duration = min(duration, p.max_episode_seconds)
         self._max_ticks = max(1, math.ceil(duration / p.dt - 1e-9))
         self._truncating = p.max_episode_seconds is not None and p.max_episode_seconds < traj.t_end + p.end_hold
-        self._start_q = self._start_configuration()
+        self.start_configuration = self._start_configuration()
+        """The arm's joint angles (7,) at every reset: the TCP at the reference's first position, tool down
+        (read-only; :func:`vicbench.policies.env_access.start_configuration` gives a copy)."""
         end = traj.t_end + p.end_hold  # the whole task (a max_episode_seconds cut is the user's choice)
         for spec in self.disturbance_specs:  # fail now, not at reset, if a spec names a missing phase
             planned = spec.schedule(list(self.reference.windows), None)
@@ -244,13 +208,25 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._renderer = None
         self._viewer = None
         self._alloc_record()
+        self.schedule = DisturbanceSchedule((), p.dt, self._max_ticks)
+        """This episode's disturbances on the tick grid (set at each reset)."""
+        self.last_decision: DecisionTerms | None = None
+        """The unweighted reward sums of the last decision (:mod:`vicbench.envs.reward`); None before one."""
         self._needs_reset = True
+        announce_compile(ENV_KERNELS)
 
     # -- setup -------------------------------------------------------------
     def _start_configuration(self) -> np.ndarray:
         x0 = self._ref_mean[0, 0:3]
         seed = np.concatenate([np.zeros(3), self.loop.plant.params.arm_init])
-        return solve_arm_ik(self.loop.controller.terms.model, x0, TOOL_DOWN, seed)
+        scene = self.params.scene
+        key = (repr(scene.base), repr(scene.tool), x0.tobytes(), seed.tobytes())
+        q = _START_CONFIGURATIONS.get(key)
+        if q is None:
+            q = solve_arm_ik(self.loop.controller.terms.model, x0, TOOL_DOWN, seed)
+            q.flags.writeable = False
+            _START_CONFIGURATIONS[key] = q
+        return q
 
     def _alloc_record(self) -> None:
         """Preallocate the episode record (float and integer matrices, ``kernels.env_tick.R_*``/``RI_*`` columns)
@@ -289,11 +265,11 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self._random_program:
             self.disturbance_specs = draw_program(disturbance_rng, windows)
         rng = disturbance_rng if p.randomize_disturbances else None
-        self._scheduled: list[Scheduled] = [spec.schedule(windows, rng) for spec in self.disturbance_specs]
+        scheduled = [spec.schedule(windows, rng) for spec in self.disturbance_specs]
         # Episode-to-episode variation of the nominal conditions (seeded).
         self._table_offset = float(jitter_rng.uniform(-1.0, 1.0)) * p.table_height_jitter
         friction_scale = 1.0 + float(jitter_rng.uniform(-1.0, 1.0)) * p.friction_jitter
-        self.loop.reset(arm_q=self._start_q, friction_scale=friction_scale, table_offset=self._table_offset)
+        self.loop.reset(arm_q=self.start_configuration, friction_scale=friction_scale, table_offset=self._table_offset)
         plant = self.loop.plant
         self.observer.reset(plant.q, plant.qd)
         self._evaluated_at = math.nan  # simulated time of the state the model views hold
@@ -306,20 +282,25 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         st[tick.E_DAMPING : tick.E_DAMPING + 9] = damping[:3, :3].reshape(-1)
         st[tick.E_TANK] = p.qp.tank.T0
         self._rec_i[:, tick.RI_DISTURBANCE] = -1
-        self._schedule_ticks()
-        loop, ctrl = self.loop, self.loop.controller
+        self.schedule = DisturbanceSchedule(scheduled, p.dt, self._max_ticks)
+        self._undisturbed()
+        ctrl = self.loop.controller
         v = ctrl.views
+        q, qd, mj_ctrl, act = self.loop.kernel_args()
+        par, gains, base_velocity, out = ctrl.kernel_args()
+        self._out = out
         model_args = (v.mass_matrix, v.bias, v.gravity, v.joint_jacobians, v.joint_rotation, v.joint_translation)
         # The kernels' arguments that stay the same objects for the episode (views and state arrays).
         self._control_args = (
-            *model_args, loop._q, loop._qd, self._ref_mean, self._rot_d, ctrl._par, ctrl._gains,
-            ctrl.base.velocity, ctrl._out, loop._ctrl, loop._act, st, self._ep,
+            *model_args, q, qd, self._ref_mean, self._rot_d, par, gains, base_velocity, out, mj_ctrl, act, st,
+            self._ep,
         )  # fmt: skip
         self._observe_args = (
             v.mass_matrix, v.gravity, v.coriolis, v.joint_jacobians, v.joint_rotation, v.joint_translation,
-            v.frame_placement, loop._qd, ctrl._out, self.observer.state, self.observer.tcp, st, self._ep,
+            v.frame_placement, qd, out, self.observer.state, self.observer.tcp, st, self._ep,
             self._ref_mean, self._rec, self._rec_i, self._phase_of_tick,
         )  # fmt: skip
+        self._q, self._qd = q, qd
         self._noise_left = 0
         self._stopped = False
         self._stop_time = math.nan
@@ -363,13 +344,10 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def end_decision(self, decision: Decision) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Reward, termination and info of a decision whose ticks have run (the Gymnasium step's return)."""
-        st, k = self._st, decision.k
-        n = max(st[tick.E_TICKS], 1.0)
-        w = self.params.reward
-        force_term = w.force * float(st[tick.E_FORCE_SQ]) / n
-        pos_term = w.position * float(st[tick.E_POS_SQ]) / n
-        k_term = w.stiffness * float(np.dot(k - self._k_min, self._inv_k_range)) / 3.0
-        reward = -(force_term + pos_term + k_term) - (w.stop_penalty if self._stopped else 0.0)
+        st = self._st
+        terms = decision_terms(st, decision.k, self._k_min, self._inv_k_range)
+        self.last_decision = terms
+        reward, force_term, pos_term, k_term = weighted_reward(terms, self.params.reward, self._stopped)
         terminated = self._stopped or (self._tick >= self._max_ticks and not self._truncating)
         truncated = (not terminated) and self._tick >= self._max_ticks
         if terminated or truncated:
@@ -383,49 +361,18 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return self._observation(), float(reward), bool(terminated), bool(truncated), info
 
     # -- disturbances ------------------------------------------------------------
-    def _schedule_ticks(self) -> None:
-        """Tick indices where the set of active disturbances changes (a disturbance acts only in [t0, t1))."""
-        dt = self.params.dt
-        changes = set()
-        self._dist_ticks: list[tuple[int, int]] = []
-        for d in self._scheduled:
-            window = (_first_tick_at(d.t0, dt), _first_tick_at(d.t1, dt))
-            self._dist_ticks.append(window)
-            changes.update(window)
-        self._changes = sorted(c for c in changes if c < self._max_ticks)
-        self._next_change = self._changes.pop(0) if self._changes else self._max_ticks
-        self._active: list[tuple[int, Scheduled]] = []
-        self._first_active = -1
+    def _undisturbed(self) -> None:
+        """The table at its episode height, no human force."""
         plant = self.loop.plant
         plant.set_table_lift(self._table_offset)
         plant.set_tcp_external_force(self._human_zero)
-
-    def _update_active(self, i: int) -> None:
-        windows = self._dist_ticks
-        self._active = [(idx, d) for idx, d in enumerate(self._scheduled) if windows[idx][0] <= i < windows[idx][1]]
-        self._next_change = self._changes.pop(0) if self._changes else self._max_ticks
-        if not self._active:  # back to the undisturbed commands
-            plant = self.loop.plant
-            plant.set_table_lift(self._table_offset)
-            plant.set_tcp_external_force(self._human_zero)
-            self._st[tick.E_HUMAN : tick.E_HUMAN + 3] = 0.0
+        self._st[tick.E_HUMAN : tick.E_HUMAN + 3] = 0.0
 
     def _disturb(self, t: float) -> int:
         """Apply the active disturbances at time t; return the index of the first active one (-1 if none)."""
         st = self._st
-        lift = 0.0
-        human = np.zeros(3)
         pos, vel = st[tick.E_POS : tick.E_POS + 3], st[tick.E_VEL : tick.E_VEL + 3]
-        active = -1
-        for idx, d in self._active:
-            off = d.table_offset(t)
-            if off:
-                lift += off
-            f = d.human_force(t, pos, vel)
-            if f is not None:
-                human += f
-            if active < 0 and d.active(t):
-                active = idx
+        lift, human, active = self.schedule.commands(t, pos, vel)
         plant = self.loop.plant
         plant.set_table_lift(self._table_offset + lift)
         plant.set_tcp_external_force(human)
@@ -442,20 +389,21 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         views = ctrl.views
         i = self._tick
         j = i if i < self._n_ref else self._n_ref - 1
-        if i >= self._next_change:
-            self._update_active(i)
-        active = self._disturb(i * p.dt) if self._active else -1
-        ctrl._advance_blend()
+        schedule = self.schedule
+        if i >= schedule.next_change and not schedule.update(i):
+            self._undisturbed()  # back to the undisturbed commands
+        active = self._disturb(i * p.dt) if schedule.active else -1
+        ctrl.advance_blend()
         d = plant.data
         if d.time != self._evaluated_at:  # the state moved since the last evaluation (e.g. a user's own tick)
-            views.evaluate(loop._q, loop._qd)
+            views.evaluate(self._q, self._qd)
         status = tick.control(*self._control_args, k, j)
         if status:
             ctrl.raise_failure(status)
-        if ctrl._out[imp.O_ANY_SATURATED] != 0.0:
+        if self._out[imp.O_ANY_SATURATED] != 0.0:
             ctrl.saturation_count += 1
         plant.step()
-        views.evaluate_new_state(loop._q, loop._qd)  # M, C, g, J at the state reached, for observer and next tick
+        views.evaluate_new_state(self._q, self._qd)  # M, C, g, J at the state reached, for observer and next tick
         self._evaluated_at = d.time
         if p.torque_noise > 0.0:  # joint torque sensors
             if self._noise_left == 0:  # the same stream as one draw of 7 per tick, drawn 1024 ticks at a time
@@ -503,7 +451,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "stop_reason": self._stop_reason,
             "torque_saturated": saturated,
             "disturbance_active": active >= 0,
-            "disturbance": self._scheduled[active].name if active >= 0 else "",
+            "disturbance": self.schedule.name(active),
             "table_lift": table_lift,
             "tank_energy": float(self._st[tick.E_TANK]),
             "ticks": self._tick,
@@ -526,7 +474,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             wipe_force=p.wipe_force,
             tank_eps=p.qp.eps,
             force_max=tuple(float(f) for f in p.qp.F_max),
-            disturbance_windows=tuple(d.describe() for d in getattr(self, "_scheduled", [])),
+            disturbance_windows=tuple(d.describe() for d in self.schedule.scheduled),
             meta={
                 "condition": self.condition,
                 "reference": self.reference.path,

@@ -120,7 +120,7 @@ def main() -> None:
     def kernel_only() -> None:
         impedance.impedance_tick(
             views.mass_matrix, views.bias, views.gravity, views.joint_jacobians, views.joint_rotation,
-            views.joint_translation, q, qd, x_d, r0, k, ctrl._par, ctrl._gains, base_v, out, no_ctrl, no_act,
+            views.joint_translation, q, qd, x_d, r0, k, *ctrl.kernel_args()[:2], base_v, out, no_ctrl, no_act,
         )  # fmt: skip
 
     def numpy_controller() -> None:

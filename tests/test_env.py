@@ -73,7 +73,7 @@ def test_randomised_disturbances_depend_on_the_seed_within_ranges():
     for seed in (1, 2):
         env = make("disturbed", params={"randomize_disturbances": True})
         env.reset(seed=seed)
-        windows[seed] = [d.describe() for d in env.unwrapped._scheduled]
+        windows[seed] = [d.describe() for d in env.unwrapped.schedule.scheduled]
     assert windows[1] != windows[2]
     for w in windows.values():
         assert 0.120 <= w[0]["amplitude"] <= 0.128 and 0.040 <= w[0]["speed"] <= 0.047

@@ -128,7 +128,7 @@ def _pair(mode: MotionMode, coriolis: bool = True) -> tuple[ClosedLoop, NumpyImp
         if mode == MotionMode.LOCOMOTION:  # mid-blend: gains between the two modes
             ctrl.set_mode(MotionMode.LOCOMOTION, loop.plant.q)
             for _ in range(37):
-                ctrl._advance_blend()
+                ctrl.advance_blend()
     return loop, oracle
 
 

@@ -32,10 +32,10 @@ def test_same_seed_same_program_and_seeds_differ(env):
     programs = {draw_program(s, windows) for s in range(40)}
     assert len(programs) == 40
     env.reset(seed=3)
-    first = [d.describe() for d in env.unwrapped._scheduled]
+    first = [d.describe() for d in env.unwrapped.schedule.scheduled]
     env.reset(seed=4)
     env.reset(seed=3)
-    assert [d.describe() for d in env.unwrapped._scheduled] == first
+    assert [d.describe() for d in env.unwrapped.schedule.scheduled] == first
     assert env.unwrapped.episode_record().disturbance_windows == tuple(first)
 
 

@@ -195,6 +195,7 @@ def _cmd_run_sweep(args: argparse.Namespace) -> int:
         sweep = sweep.replace(suite=sweep.suite.replace(**changes))
     backend = _backend_from_args(args, sweep.suite)
     out = args.out or Path("runs") / _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    _warm_kernels()
     try:
         with sigterm_as_interrupt():
             run = run_sweep(
@@ -226,6 +227,30 @@ def _warn_damaged(lines: Sequence[str], action: str) -> None:
         print(f"vicbench: warning: {line}; {action}", file=sys.stderr)
 
 
+def _warm_kernels() -> None:
+    """Compile the environment's kernels once, here, when the cache lacks them, and say so.
+
+    Otherwise the first run of an install sits at 0/N while every worker compiles the same kernels.
+    """
+    import time
+
+    from vicbench.envs.table_cleaning import ENV_KERNELS
+    from vicbench.kernels.jit import CACHE_DIR, cached
+
+    if cached(*ENV_KERNELS) or CACHE_DIR is None:  # no cache: every worker compiles anyway
+        return
+    import gymnasium as gym
+
+    from vicbench import ENV_IDS
+
+    t0 = time.perf_counter()
+    env = gym.make(ENV_IDS["nominal"], max_episode_seconds=0.002)  # prints "compiling kernels, once per install"
+    env.reset(seed=0)
+    env.step(env.action_space.low)
+    env.close()
+    print(f"vicbench: kernels compiled in {time.perf_counter() - t0:.0f} s; starting the episodes", file=sys.stderr)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from vicbench.benchmark import run_suite
     from vicbench.benchmark.runner import sigterm_as_interrupt
@@ -241,6 +266,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from vicbench.benchmark.sweep_run import extend_run_folder
 
         extend_run_folder(out, suite)
+    _warm_kernels()
     try:
         with sigterm_as_interrupt():
             result = run_suite(

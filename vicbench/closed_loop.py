@@ -65,6 +65,11 @@ class ClosedLoop:
         self.controller.reset(self.plant.q, mode)
         self.last = None
 
+    def kernel_args(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What a compiled loop reads and writes in MuJoCo: q (10,), qd (10,) (views of ``qpos``/``qvel``),
+        ``ctrl`` and the actuator indices (7 arm motors, then 3 base velocity servos) the controller writes to."""
+        return self._q, self._qd, self._ctrl, self._act
+
     def tcp_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Current TCP position (3,) and orientation (3, 3), from the controller's model."""
         terms = self.controller.terms

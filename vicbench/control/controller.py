@@ -134,7 +134,11 @@ class WholeBodyImpedanceController:
         self._blend_to = _mode_vectors(self._mode_table[mode])
         self._blend_left = self._blend_steps
 
-    def _advance_blend(self) -> None:
+    def advance_blend(self) -> None:
+        """One tick of the mode blend (H, K0, D0 move 1/N of the way after :meth:`set_mode`); a no-op otherwise.
+
+        :meth:`compute` calls it; a loop that runs the kernel itself (the environment) calls it once per tick.
+        """
         if self._blend_left <= 0:
             return
         self._blend_left -= 1
@@ -178,7 +182,7 @@ class WholeBodyImpedanceController:
         The buffer is overwritten by the next tick. ``q``, ``qd``: contiguous float64 (10,) arrays;
         ``ctrl``/``act``: write the arm torques and base velocities straight into ``ctrl[act]``.
         """
-        self._advance_blend()
+        self.advance_blend()
         views = self.views
         views.evaluate(q, qd)
         k3 = self._k3
@@ -207,6 +211,12 @@ class WholeBodyImpedanceController:
         if self._out[kern.O_ANY_SATURATED] != 0.0:
             self.saturation_count += 1
         return self._out
+
+    def kernel_args(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The arrays :func:`~vicbench.kernels.impedance.impedance_tick` reads and writes, in its order: the
+        parameters (``P_*``), the gains (``G_*``, changed in place by the mode blend), the virtual base's
+        velocity and the output buffer (``O_*``). The same objects for the controller's lifetime."""
+        return self._par, self._gains, self.base.velocity, self._out
 
     def last_output(self) -> ControlOutput:
         """A snapshot of the last tick's output (whichever loop ran it: :meth:`compute`, a closed loop, an env)."""

@@ -52,7 +52,7 @@ class NumpyImpedanceController(WholeBodyImpedanceController):
             rot_d: (3, 3) desired TCP orientation.
             stiffness: (3,) translational stiffness k, N/m.
         """
-        self._advance_blend()
+        self.advance_blend()
         t = self.terms
         t.update(q, qd)
         jac = t.jacobian

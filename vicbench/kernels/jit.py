@@ -22,16 +22,17 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 import tempfile
 import threading
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TextIO, TypeVar
 
 import numba
 import numpy as np
 
-__all__ = ["CACHE_DIR", "cache_candidates", "first_writable", "kernel"]
+__all__ = ["CACHE_DIR", "COMPILE_SECONDS", "announce_compile", "cache_candidates", "cached", "first_writable", "kernel"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -95,3 +96,37 @@ def kernel(fn: F) -> F:
             return numba.njit(cache=False)(fn)  # type: ignore[return-value]
         finally:
             numba.config.CACHE_DIR = saved
+
+
+COMPILE_SECONDS = 60
+"""What compiling the environment's kernels costs on a 2-core machine (measured by experiments/bench_env.py's
+``first_step_cold_s``, rounded up), for the message a cold cache prints."""
+
+_announced = False
+
+
+def cached(*names: str) -> bool:
+    """Whether every kernel ``"module.function"`` (e.g. ``"env_tick.observe"``) has a compiled entry on disk.
+
+    False when the cache is not writable (:data:`CACHE_DIR` is None: every process compiles).
+    """
+    if CACHE_DIR is None:
+        return False
+    found = {p.name.split("-", 1)[0] for p in CACHE_DIR.glob("*/*.nbi")}
+    return all(name in found for name in names)
+
+
+def announce_compile(names: tuple[str, ...], stream: TextIO | None = None) -> bool:
+    """If a kernel of ``names`` is not cached, say so on ``stream`` (stderr), once per process; True if cold."""
+    global _announced
+    if cached(*names):
+        return False
+    if not _announced:
+        _announced = True
+        where = f"cache: {CACHE_DIR}" if CACHE_DIR is not None else "no writable cache: every process compiles"
+        print(
+            f"vicbench: compiling kernels, once per install, ~{COMPILE_SECONDS} s ({where})",
+            file=stream or sys.stderr,
+            flush=True,
+        )
+    return True

@@ -13,17 +13,65 @@ Typical use::
 
 from __future__ import annotations
 
-from vicbench.learning.alignment import align_demos
-from vicbench.learning.demo_set import load_demo_set, save_demo_set
-from vicbench.learning.demonstration import AdmittanceLevel, Demonstration, Mode, load_demo, save_demo
-from vicbench.learning.fit_config import GMMFitConfig
-from vicbench.learning.gmm import FitReport, fit_gmm
-from vicbench.learning.gmm_model import GMMModel
-from vicbench.learning.gmr import GMR, GMRResult, gmr
-from vicbench.learning.learn import LearnResult, fit_reference, learn_from_directory, learn_reference
-from vicbench.learning.model_io import load_model, save_model
-from vicbench.learning.reference import ReferenceSample, ReferenceTrajectory
-from vicbench.learning.synthetic import SyntheticCleaningTask, synthetic_cleaning_demos
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from vicbench.learning.alignment import align_demos
+    from vicbench.learning.demo_set import load_demo_set, save_demo_set
+    from vicbench.learning.demonstration import AdmittanceLevel, Demonstration, Mode, load_demo, save_demo
+    from vicbench.learning.fit_config import GMMFitConfig
+    from vicbench.learning.gmm import FitReport, fit_gmm
+    from vicbench.learning.gmm_model import GMMModel
+    from vicbench.learning.gmr import GMR, GMRResult, gmr
+    from vicbench.learning.learn import LearnResult, fit_reference, learn_from_directory, learn_reference
+    from vicbench.learning.model_io import load_model, save_model
+    from vicbench.learning.reference import ReferenceSample, ReferenceTrajectory
+    from vicbench.learning.synthetic import SyntheticCleaningTask, synthetic_cleaning_demos
+
+_LAZY: dict[str, str] = {
+    "align_demos": "vicbench.learning.alignment",
+    "load_demo_set": "vicbench.learning.demo_set",
+    "save_demo_set": "vicbench.learning.demo_set",
+    "AdmittanceLevel": "vicbench.learning.demonstration",
+    "Demonstration": "vicbench.learning.demonstration",
+    "Mode": "vicbench.learning.demonstration",
+    "load_demo": "vicbench.learning.demonstration",
+    "save_demo": "vicbench.learning.demonstration",
+    "GMMFitConfig": "vicbench.learning.fit_config",
+    "FitReport": "vicbench.learning.gmm",
+    "fit_gmm": "vicbench.learning.gmm",
+    "GMMModel": "vicbench.learning.gmm_model",
+    "GMR": "vicbench.learning.gmr",
+    "GMRResult": "vicbench.learning.gmr",
+    "gmr": "vicbench.learning.gmr",
+    "LearnResult": "vicbench.learning.learn",
+    "fit_reference": "vicbench.learning.learn",
+    "learn_from_directory": "vicbench.learning.learn",
+    "learn_reference": "vicbench.learning.learn",
+    "load_model": "vicbench.learning.model_io",
+    "save_model": "vicbench.learning.model_io",
+    "ReferenceSample": "vicbench.learning.reference",
+    "ReferenceTrajectory": "vicbench.learning.reference",
+    "SyntheticCleaningTask": "vicbench.learning.synthetic",
+    "synthetic_cleaning_demos": "vicbench.learning.synthetic",
+}
+"""Public name -> the module that defines it. Imported on first use, so loading a reference model
+(``model_io``, ``reference``) does not import scikit-learn or SciPy's interpolation (``gmm``, ``alignment``)."""
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'vicbench.learning' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "GMR",

@@ -1,4 +1,4 @@
-"""What a policy may read from an environment: its QP/tank parameters, decision period and action bounds."""
+"""What a policy may read from an environment: QP/tank parameters, decision period, action bounds, start state."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 from vicbench.errors import ConfigError
 from vicbench.optimize import StiffnessQPParams
 
-__all__ = ["action_bounds", "control_dt", "qp_params"]
+__all__ = ["action_bounds", "control_dt", "qp_params", "start_configuration"]
 
 
 def qp_params(env: Any) -> StiffnessQPParams:
@@ -43,3 +43,15 @@ def action_bounds(env: Any) -> tuple[np.ndarray, np.ndarray]:
     if low is None or high is None:
         raise ConfigError(f"env: expected a Box action space with low/high, got {space!r}")
     return np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
+
+
+def start_configuration(env: Any) -> np.ndarray | None:
+    """``env.unwrapped.start_configuration``: the arm's joint angles (7,) at every reset, a fresh float64 array;
+    None if the environment does not expose one (it has no robot model a policy could use)."""
+    start = getattr(getattr(env, "unwrapped", env), "start_configuration", None)
+    if start is None:
+        return None
+    q = np.array(start, dtype=np.float64).reshape(-1)
+    if q.shape != (7,) or not np.isfinite(q).all():
+        raise ConfigError(f"env: expected start_configuration to be 7 finite joint angles, got {start!r}")
+    return q

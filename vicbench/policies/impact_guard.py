@@ -33,6 +33,7 @@ import numpy as np
 
 from vicbench.errors import ConfigError
 from vicbench.optimize import StiffnessQPParams
+from vicbench.policies.env_access import start_configuration
 from vicbench.validation import check_range
 
 __all__ = ["ImpactGuard", "cartesian_inertia_z"]
@@ -45,14 +46,14 @@ def cartesian_inertia_z(env: Any) -> float:
     """
     inner = getattr(env, "unwrapped", env)
     loop = getattr(inner, "loop", None)
-    start = getattr(inner, "_start_q", None)
+    start = start_configuration(env)
     if loop is None or start is None:
         raise ConfigError(
             "OS impact_aware: this environment exposes no robot model; pass inertia=<Lambda_z in kg> explicitly"
         )
     live = loop.controller.terms
     terms = type(live)(live.model)  # its own data: the environment's cached terms stay untouched
-    q = np.concatenate([np.zeros(3), np.asarray(start, dtype=np.float64)])
+    q = np.concatenate([np.zeros(3), start])
     terms.update(q, np.zeros_like(q))
     m_arm = terms.symmetric_arm_inertia()
     j_arm = terms.jacobian[:3, 3:]

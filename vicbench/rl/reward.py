@@ -57,9 +57,9 @@ class RLRewardWeights:
 class QPReward(gym.Wrapper):
     """Replaces the env's reward by the QP-aligned reward; the terms are in ``info["rl_reward_terms"]``.
 
-    Wraps a table-cleaning environment whose ``reward.force`` weight is 1 and
-    ``reward.force_scale`` is ``weights.force_scale`` (:func:`vicbench.rl.make_rl_env` sets both),
-    so ``-info["reward_force"]`` is the force term.
+    Wraps a table-cleaning environment whose ``reward.force_scale`` is ``weights.force_scale``
+    (:func:`vicbench.rl.make_rl_env` sets it); the force term is the decision's mean squared scaled force
+    error, :attr:`vicbench.envs.reward.DecisionTerms.force_error` of ``env.unwrapped.last_decision``.
     """
 
     def __init__(self, env: gym.Env, weights: RLRewardWeights | None = None) -> None:
@@ -79,7 +79,8 @@ class QPReward(gym.Wrapper):
         obs, _, terminated, truncated, info = self.env.step(action)
         w = self.weights
         k = np.asarray(obs["stiffness_prev"], dtype=np.float64)
-        force = -float(info.get("reward_force", 0.0))
+        terms = self.env.unwrapped.last_decision
+        force = 0.0 if terms is None else terms.force_error
         stiff = float(np.sum(self._r_over_q * np.square((k - self._k_min) / w.force_scale)))
         tank = w.tank_penalty if float(obs["tank_energy"][0]) < self._eps else 0.0
         stop = 0.0

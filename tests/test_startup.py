@@ -1,0 +1,153 @@
+"""Start-up: lazy imports, the on-disk reference cache, the start pose computed once, the cold-cache message."""
+
+from __future__ import annotations
+
+import io
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import vicbench
+from vicbench.envs import reference as ref_mod
+from vicbench.kernels import jit
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_making_an_env_imports_neither_scikit_learn_nor_the_learning_pipeline() -> None:
+    code = (
+        "import sys, gymnasium as gym, vicbench\n"
+        "env = gym.make(vicbench.ENV_IDS['nominal'], max_episode_seconds=0.01)\n"
+        "env.reset(seed=0)\n"
+        "print(sorted(m for m in ('sklearn', 'vicbench.learning.gmm', 'vicbench.learning.alignment') "
+        "if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": ""}, capture_output=True,
+        text=True, check=True,
+    )  # fmt: skip
+    assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_the_learning_package_still_exports_every_name() -> None:
+    import vicbench.learning as learning
+
+    for name in learning.__all__:
+        assert getattr(learning, name) is not None
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        learning.nope  # noqa: B018
+
+
+def test_the_disk_cached_reference_is_the_evaluated_one_bit_for_bit(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(jit, "CACHE_DIR", tmp_path / "kernels")
+    path = str(ref_mod.default_reference_path())
+    fresh = ref_mod.evaluate_reference(path, 3.0)
+    cache = ref_mod._disk_cache_path(path, 3.0)
+    assert cache is not None and cache.parent.parent == tmp_path
+    ref_mod._load.cache_clear()
+    first = ref_mod.load_reference(path, 3.0)  # evaluates and writes the cache
+    assert cache.is_file()
+    ref_mod._load.cache_clear()
+    loaded = ref_mod.load_reference(path, 3.0)  # reads it
+    for r in (first, loaded):
+        assert r.trajectory.mean.tobytes() == fresh.trajectory.mean.tobytes()
+        assert r.force_std.tobytes() == fresh.force_std.tobytes()
+        assert r.phase_of_tick.tobytes() == fresh.phase_of_tick.tobytes()
+        assert r.windows == fresh.windows
+        assert (r.trajectory.t_start, r.trajectory.rate_hz) == (fresh.trajectory.t_start, fresh.trajectory.rate_hz)
+        assert not r.trajectory.mean.flags.writeable and not r.force_std.flags.writeable
+    assert list(cache.parent.glob("*.tmp")) == []
+    ref_mod._load.cache_clear()
+
+
+def test_a_damaged_reference_cache_is_recomputed(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(jit, "CACHE_DIR", tmp_path / "kernels")
+    path = str(ref_mod.default_reference_path())
+    cache = ref_mod._disk_cache_path(path, 3.0)
+    assert cache is not None
+    cache.parent.mkdir(parents=True)
+    cache.write_bytes(b"not an npz")
+    ref_mod._load.cache_clear()
+    r = ref_mod.load_reference(path, 3.0)
+    assert r.trajectory.mean.tobytes() == ref_mod.evaluate_reference(path, 3.0).trajectory.mean.tobytes()
+    assert np.load(cache)["mean"].shape == r.trajectory.mean.shape  # rewritten
+    ref_mod._load.cache_clear()
+
+
+def test_a_different_threshold_or_model_is_a_different_cache_entry(tmp_path, monkeypatch) -> None:
+    import shutil
+
+    monkeypatch.setattr(jit, "CACHE_DIR", tmp_path / "kernels")
+    path = str(ref_mod.default_reference_path())
+    other = tmp_path / "m.npz"
+    shutil.copy(path, other)
+    with open(other, "ab") as f:
+        f.write(b"\0")  # same model for the loader? no: other bytes, other key
+    keys = {ref_mod._disk_cache_path(path, 3.0), ref_mod._disk_cache_path(path, 2.0)}
+    keys.add(ref_mod._disk_cache_path(str(other), 3.0))
+    assert len(keys) == 3
+    monkeypatch.setattr(jit, "CACHE_DIR", None)
+    assert ref_mod._disk_cache_path(path, 3.0) is None
+
+
+def test_the_start_configuration_is_solved_once_and_is_the_ik_solution() -> None:
+    from vicbench.envs import table_cleaning
+    from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
+
+    a = gym.make(vicbench.ENV_IDS["nominal"], max_episode_seconds=0.01).unwrapped
+    b = gym.make(vicbench.ENV_IDS["disturbed"], max_episode_seconds=0.01).unwrapped
+    assert a.start_configuration is b.start_configuration
+    assert not a.start_configuration.flags.writeable
+    seed = np.concatenate([np.zeros(3), a.loop.plant.params.arm_init])
+    solved = solve_arm_ik(a.loop.controller.terms.model, a.reference.trajectory.mean[0, 0:3], TOOL_DOWN, seed)
+    assert solved.tobytes() == a.start_configuration.tobytes()
+    assert len(table_cleaning._START_CONFIGURATIONS) >= 1
+
+
+def test_env_access_gives_a_copy_of_the_start_configuration() -> None:
+    from vicbench.policies.env_access import start_configuration
+
+    env = gym.make(vicbench.ENV_IDS["nominal"], max_episode_seconds=0.01)
+    q = start_configuration(env)
+    assert q is not None and q.shape == (7,)
+    q[0] += 1.0
+    assert env.unwrapped.start_configuration[0] != q[0]
+    assert start_configuration(object()) is None
+
+
+def test_cached_needs_every_named_kernel(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(jit, "CACHE_DIR", tmp_path)
+    assert not jit.cached("env_tick.observe")
+    (tmp_path / "kernels_abc").mkdir()
+    (tmp_path / "kernels_abc" / "env_tick.observe-143.py311.nbi").write_bytes(b"")
+    assert jit.cached("env_tick.observe")
+    assert not jit.cached("env_tick.observe", "env_tick.control")
+    monkeypatch.setattr(jit, "CACHE_DIR", None)
+    assert not jit.cached("env_tick.observe")
+
+
+def test_a_cold_cache_is_announced_once_per_process(tmp_path, monkeypatch) -> None:
+    monkeypatch.setattr(jit, "CACHE_DIR", tmp_path)
+    monkeypatch.setattr(jit, "_announced", False)
+    out = io.StringIO()
+    assert jit.announce_compile(("env_tick.observe",), out)
+    assert jit.announce_compile(("env_tick.observe",), out)  # still cold, but said already
+    text = out.getvalue()
+    assert text.count("\n") == 1
+    assert f"compiling kernels, once per install, ~{jit.COMPILE_SECONDS} s" in text
+    assert str(tmp_path) in text
+
+
+def test_gym_make_says_so_on_stderr_when_the_kernels_are_not_cached(monkeypatch, capsys) -> None:
+    monkeypatch.setattr(jit, "_announced", False)
+    monkeypatch.setattr(jit, "cached", lambda *names: False)
+    gym.make(vicbench.ENV_IDS["nominal"], max_episode_seconds=0.01)
+    assert "compiling kernels, once per install" in capsys.readouterr().err
+    monkeypatch.setattr(jit, "_announced", False)
+    monkeypatch.setattr(jit, "cached", lambda *names: True)
+    gym.make(vicbench.ENV_IDS["nominal"], max_episode_seconds=0.01)
+    assert "compiling" not in capsys.readouterr().err
