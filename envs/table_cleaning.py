@@ -252,6 +252,9 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._no_noise = np.zeros(7)
         self._obs_slices = tuple((key, slice(a, a + n)) for key, a, n in tick.OBS_LAYOUT)
         self._human_zero = np.zeros(3)
+        self._f_true = np.zeros(3)
+        self._applied_damping = p.tank_damping is DampingModel.APPLIED
+        self._two_zeta = 2.0 * p.qp.damping_ratio
 
     # -- gymnasium API ---------------------------------------------------------
     def reset(
@@ -324,14 +327,12 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         else:
             a = _stiffness_action(action)
         k = np.empty(3)
-        code = tick.clip_action(a, self._k_min, self._k_max, k)
+        # Clip; then this decision's reward sums start at 0 and the tank's damping comes from the previous
+        # decision: the controller's applied damping, or eq. (16) from the previous stiffness, as the QP assumed.
+        code = tick.start_decision(a, self._k_min, self._k_max, k, self._st, self._applied_damping, self._two_zeta)
         if code < 0:
             raise ConfigError(f"action: stiffness must be finite, got {a.tolist()}")
         self._clipped_actions += code
-        # This decision's reward sums start at 0; the tank's damping comes from the previous decision: the
-        # controller's applied damping, or eq. (16) from the previous stiffness, as the QP assumed.
-        applied = self.params.tank_damping is DampingModel.APPLIED
-        tick.begin_decision(self._st, applied, 2.0 * self.params.qp.damping_ratio)
         return Decision(k, code == 1)
 
     def run_ticks(self, decision: Decision, n: int) -> None:
@@ -413,9 +414,15 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             self._noise_left -= 1
         else:
             noise = self._no_noise
-        f_true = plant.contact_force()  # the contact force that acted during this step
+        f_true = self._f_true  # the contact force that acted during this step (oracle: plant.contact_force())
+        n_contacts = d.ncon
+        if n_contacts:
+            contacts = d.contact
+            tick.contact_force(d.efc_force, contacts.efc_address, contacts.frame, n_contacts, f_true)
+        else:
+            f_true[:] = 0.0
         table_lift = plant.table_height - p.scene.table_height - self._table_offset
-        axis = tick.observe(*self._observe_args, noise, j, i, f_true, plant.in_contact(), active, table_lift)
+        axis = tick.observe(*self._observe_args, noise, j, i, f_true, n_contacts > 0, active, table_lift)
         self._tick = i + 1
         if axis >= 0 and p.safety_stop:
             self._stopped = True

@@ -169,3 +169,33 @@ def test_record_matrices_hold_exactly_the_declared_fields():
         used[matrix] += list(range(col, col + max(width, 1)))
     assert sorted(used["f"]) == list(range(env_tick.R_SIZE))
     assert sorted(used["i"]) == list(range(env_tick.RI_SIZE))
+
+
+def test_the_contact_force_kernel_is_the_plants_numpy_readout_bit_for_bit():
+    """On random contact sets (1-8 contacts, any efc addresses, forces over 6 decades) and along an episode."""
+    from vicbench.kernels.env_tick import contact_force
+
+    rng = np.random.default_rng(0)
+    three = np.arange(3)
+    out = np.empty(3)
+    for _ in range(2000):
+        n = int(rng.integers(1, 9))
+        efc = rng.normal(size=60) * 10 ** rng.uniform(-3, 3, 60)
+        address = rng.choice(np.arange(0, 57, 3), n, replace=False).astype(np.int32)
+        frame = rng.normal(size=(n, 9))
+        oracle = -(efc[address[:, None] + three][:, :, None] * frame.reshape(n, 3, 3)).sum(axis=(0, 1))
+        contact_force(efc, address, frame, n, out)
+        assert out.tobytes() == oracle.tobytes()
+    contact_force(efc, address, frame, 0, out)
+    assert out.tolist() == [0.0, 0.0, 0.0]
+    env = _env(max_episode_seconds=2.0)
+    env.reset(seed=0)
+    plant = env.unwrapped.loop.plant
+    touched = 0
+    for _ in range(2000):
+        _, _, term, trunc, info = env.step(env.unwrapped.action_space.low)
+        assert info["contact_force"].tobytes() == plant.contact_force().tobytes()
+        touched += info["in_contact"]
+        if term or trunc:
+            break
+    assert touched > 100

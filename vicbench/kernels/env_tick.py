@@ -300,3 +300,38 @@ def begin_decision(st: np.ndarray, applied_damping: bool, two_zeta: float) -> No
     if not applied_damping:
         for c in range(3):
             st[E_D_PREV + 4 * c] = two_zeta * np.sqrt(st[E_K + c])
+
+
+@kernel
+def contact_force(efc_force: np.ndarray, efc_address: np.ndarray, frame: np.ndarray, n: int, out: np.ndarray) -> None:
+    """``out`` = the total force (3,) the table exerts on the sponge from MuJoCo's ``n`` contacts, world frame.
+
+    Contact ``i``'s force in its frame is ``efc_force[efc_address[i] : +3]`` (elliptic cones: normal, two
+    tangents), its frame's rows ``frame[i]`` (9,); the force on the end-effector is minus their sum. The sum
+    runs in the order of :meth:`vicbench.robot.plant.MocaPlant.contact_force` (NumPy, its oracle), bit for bit.
+    """
+    for c in range(3):
+        acc = 0.0
+        for i in range(n):
+            a = efc_address[i]
+            for j in range(3):
+                v = efc_force[a + j] * frame[i, 3 * j + c]
+                acc = v if i == 0 and j == 0 else acc + v
+        out[c] = -acc if n > 0 else 0.0
+
+
+@kernel
+def start_decision(
+    a: np.ndarray,
+    k_min: np.ndarray,
+    k_max: np.ndarray,
+    k: np.ndarray,
+    st: np.ndarray,
+    applied_damping: bool,
+    two_zeta: float,
+) -> int:
+    """:func:`clip_action` then, unless ``a`` has NaN/inf (-1), :func:`begin_decision`; returns clip's code."""
+    code = clip_action(a, k_min, k_max, k)
+    if code >= 0:
+        begin_decision(st, applied_damping, two_zeta)
+    return code
