@@ -151,3 +151,26 @@ def test_gym_make_says_so_on_stderr_when_the_kernels_are_not_cached(monkeypatch,
     monkeypatch.setattr(jit, "cached", lambda *names: True)
     gym.make(vicbench.ENV_IDS["nominal"], max_episode_seconds=0.01)
     assert "compiling" not in capsys.readouterr().err
+
+
+def test_the_models_are_built_once_per_process_and_each_env_gets_its_own_copy() -> None:
+    from vicbench.robot import mujoco_model, pinocchio_model
+    from vicbench.robot.scene_params import SceneParams
+
+    scene = SceneParams()
+    first = mujoco_model.build_moca_model(scene)
+    hits = mujoco_model._compiled.cache_info().hits
+    second = mujoco_model.build_moca_model(scene)
+    assert mujoco_model._compiled.cache_info().hits == hits + 1
+    assert first is not second
+    fresh = mujoco_model.build_moca_spec(scene).compile()
+    for name in ("body_mass", "geom_size", "pair_friction", "actuator_gainprm", "jnt_range", "opt"):
+        a, b = getattr(second, name), getattr(fresh, name)
+        if name == "opt":
+            assert (a.timestep, a.cone, a.solver) == (b.timestep, b.cone, b.solver)
+        else:
+            assert a.tobytes() == b.tobytes()
+    first.pair_friction[0, 0] = 7.0  # the plant changes its friction: other envs must not see it
+    assert second.pair_friction[0, 0] == fresh.pair_friction[0, 0]
+    p, q = pinocchio_model.build_pinocchio_model(), pinocchio_model.build_pinocchio_model()
+    assert p is not q and p == q

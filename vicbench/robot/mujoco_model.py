@@ -11,6 +11,8 @@ Every other geom is visual only.
 
 from __future__ import annotations
 
+import copy
+import functools
 import importlib.resources
 
 import mujoco
@@ -134,5 +136,10 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
 
 
 def build_moca_model(params: SceneParams | None = None) -> mujoco.MjModel:
-    """Compile MOCA in the table scene."""
-    return build_moca_spec(params or SceneParams()).compile()
+    """Compile MOCA in the table scene: a new model (the plant changes its friction), compiled once per process."""
+    return copy.copy(_compiled(params or SceneParams()))
+
+
+@functools.lru_cache(maxsize=8)
+def _compiled(params: SceneParams) -> mujoco.MjModel:
+    return build_moca_spec(params).compile()

@@ -10,6 +10,8 @@ ordering ``[base_x, base_y, base_yaw, panda_joint1..7]`` (nq = nv = 10).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pinocchio as pin
 
@@ -17,9 +19,12 @@ from vicbench.robot.description import BASE_JOINTS, TCP_LINK, BaseParams, ToolPa
 
 
 def build_pinocchio_model(base: BaseParams | None = None, tool: ToolParams | None = None) -> pin.Model:
-    """Build the 10-DoF whole-body model (base + arm + tool)."""
-    base = base or BaseParams()
-    tool = tool or ToolParams()
+    """Build the 10-DoF whole-body model (base + arm + tool): a new model, built once per process."""
+    return pin.Model(_built(base or BaseParams(), tool or ToolParams()))
+
+
+@functools.lru_cache(maxsize=8)
+def _built(base: BaseParams, tool: ToolParams) -> pin.Model:
     model = pin.Model()
     model.name = "moca"
     eye = pin.SE3.Identity()
