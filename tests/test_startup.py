@@ -174,3 +174,17 @@ def test_the_models_are_built_once_per_process_and_each_env_gets_its_own_copy() 
     assert second.pair_friction[0, 0] == fresh.pair_friction[0, 0]
     p, q = pinocchio_model.build_pinocchio_model(), pinocchio_model.build_pinocchio_model()
     assert p is not q and p == q
+
+
+def test_vicbench_run_compiles_the_kernels_once_up_front_and_says_why(monkeypatch, capsys) -> None:
+    from vicbench import cli
+
+    monkeypatch.setattr(jit, "_announced", False)
+    monkeypatch.setattr(jit, "cached", lambda *names: False)
+    cli._warm_kernels()
+    err = capsys.readouterr().err
+    assert "compiling kernels, once per install" in err
+    assert "kernels compiled in" in err
+    monkeypatch.setattr(jit, "cached", lambda *names: True)
+    cli._warm_kernels()
+    assert capsys.readouterr().err == ""

@@ -350,6 +350,9 @@ def _cmd_teach(args: argparse.Namespace) -> int:
         check_demo_target(args.out, overwrite=args.overwrite)
     except ConfigError as exc:
         raise ConfigError(f"--out: {exc}") from None
+    from vicbench.kernels.jit import announce_compile
+
+    announce_compile(("impedance.impedance_tick", "observer.observer_update"))  # the teacher's closed loop
     bar = tqdm(total=0, unit="tick", unit_scale=True, desc="teaching", dynamic_ncols=True)
     state = {"demo": -1}
 
