@@ -51,9 +51,10 @@ from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
 
 CONDITIONS = tuple(c.name for c in CONDITION_SPECS)
 _NOISE_CHUNK = 1024
-ENV_KERNELS = tuple(
-    f"env_tick.{name}" for name in ("control", "observe", "observation", "clip_action", "begin_decision")
-) + ("observer.momentum",)
+ENV_KERNELS = (
+    *(f"env_tick.{name}" for name in ("control", "observe", "observation", "start_decision", "contact_force")),
+    "observer.momentum",
+)
 """The compiled entry points an episode calls (``module.function``): if one is not cached, the first episode
 compiles, and the environment says so."""
 _START_CONFIGURATIONS: dict[tuple[Any, ...], np.ndarray] = {}
@@ -423,6 +424,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             f_true[:] = 0.0
         table_lift = plant.table_height - p.scene.table_height - self._table_offset
         axis = tick.observe(*self._observe_args, noise, j, i, f_true, n_contacts > 0, active, table_lift)
+        self._rec[i, tick.R_FOAM_FORCE] = plant.foam.force
+        self._rec_i[i, tick.RI_PAD_LIMIT] = plant.pad_limit()
         self._tick = i + 1
         if axis >= 0 and p.safety_stop:
             self._stopped = True

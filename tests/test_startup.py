@@ -188,3 +188,13 @@ def test_vicbench_run_compiles_the_kernels_once_up_front_and_says_why(monkeypatc
     monkeypatch.setattr(jit, "cached", lambda *names: True)
     cli._warm_kernels()
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.skipif(jit.CACHE_DIR is None, reason="no writable kernel cache")
+def test_the_kernels_the_env_announces_are_the_ones_an_episode_compiles() -> None:
+    from vicbench.envs.table_cleaning import ENV_KERNELS
+
+    env = gym.make(vicbench.ENV_IDS["nominal"], max_episode_seconds=0.01)
+    env.reset(seed=0)
+    env.step(env.action_space.low)
+    assert jit.cached(*ENV_KERNELS), [n for n in ENV_KERNELS if not jit.cached(n)]
