@@ -198,3 +198,18 @@ def test_the_kernels_the_env_announces_are_the_ones_an_episode_compiles() -> Non
     env.reset(seed=0)
     env.step(env.action_space.low)
     assert jit.cached(*ENV_KERNELS), [n for n in ENV_KERNELS if not jit.cached(n)]
+
+
+def test_gmr_is_the_function_whatever_was_imported_first() -> None:
+    code = (
+        "import types\n"
+        "import vicbench.learning.reference\n"  # imports the module vicbench.learning.gmr
+        "from vicbench.learning import gmr\n"
+        "import vicbench.learning as L\n"
+        "print(callable(gmr) and not isinstance(gmr, types.ModuleType) and L.gmr is gmr)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": ""}, capture_output=True,
+        text=True, check=True,
+    )  # fmt: skip
+    assert out.stdout.strip() == "True"

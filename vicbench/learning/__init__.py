@@ -16,6 +16,10 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
+# Imported now (NumPy only): the function ``gmr`` shares its name with its module, and importing the module
+# (loading a reference does) would otherwise leave the module, not the function, as ``vicbench.learning.gmr``.
+from vicbench.learning.gmr import GMR, GMRResult, gmr
+
 if TYPE_CHECKING:
     from vicbench.learning.alignment import align_demos
     from vicbench.learning.demo_set import load_demo_set, save_demo_set
@@ -23,7 +27,6 @@ if TYPE_CHECKING:
     from vicbench.learning.fit_config import GMMFitConfig
     from vicbench.learning.gmm import FitReport, fit_gmm
     from vicbench.learning.gmm_model import GMMModel
-    from vicbench.learning.gmr import GMR, GMRResult, gmr
     from vicbench.learning.learn import LearnResult, fit_reference, learn_from_directory, learn_reference
     from vicbench.learning.model_io import load_model, save_model
     from vicbench.learning.reference import ReferenceSample, ReferenceTrajectory
@@ -42,9 +45,6 @@ _LAZY: dict[str, str] = {
     "FitReport": "vicbench.learning.gmm",
     "fit_gmm": "vicbench.learning.gmm",
     "GMMModel": "vicbench.learning.gmm_model",
-    "GMR": "vicbench.learning.gmr",
-    "GMRResult": "vicbench.learning.gmr",
-    "gmr": "vicbench.learning.gmr",
     "LearnResult": "vicbench.learning.learn",
     "fit_reference": "vicbench.learning.learn",
     "learn_from_directory": "vicbench.learning.learn",
