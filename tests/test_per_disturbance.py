@@ -44,7 +44,7 @@ def test_the_suite_is_listed_and_runs_ls_hs_os_on_the_six_disturbances_with_thre
 def _scheduled(env_id: str, seed: int, **kwargs) -> dict[str, dict]:
     env = gym.make(env_id, params={"randomize_disturbances": True}, **kwargs)
     env.reset(seed=seed)
-    out = {d.name: d.describe() for d in env.unwrapped._scheduled}
+    out = {d.name: d.describe() for d in env.unwrapped.schedule.scheduled}
     env.close()
     return out
 
