@@ -280,3 +280,17 @@ def conditions_markdown() -> str:
     lines = ["| condition | environment id | what |", "|---|---|---|"]
     lines += [f"| `{c.name}` | `{c.env_id}` | {c.description} |" for c in CONDITIONS]
     return "\n".join(lines)
+
+
+ENV_KWARGS = (
+    "reference",
+    "disturbances",
+    "params",
+    "decision_every",
+    "max_episode_seconds",
+    "render_mode",
+    "render_size",
+)
+"""The keyword arguments of the environments beside ``condition`` (which the env id sets): declared here so the
+benchmark can check a sweep's ``kwarg.*`` keys without importing the simulation; a test keeps it equal to
+``TableCleaningEnv.__init__``'s signature."""

@@ -145,7 +145,7 @@ def test_non_numeric_actions_are_errors_naming_the_action(env: gym.Env, action: 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"disturbances": ["table_lift"]}, r"disturbances\[0\]: expected a TableLift"),
+        ({"disturbances": ["table_lift"]}, r"disturbances\[0\]: no paper disturbance 'table_lift'; names: 1_slow_lift"),
         ({"disturbances": [None]}, r"disturbances\[0\]: expected a TableLift"),
         ({"disturbances": 5}, r"disturbances: expected a list"),
         ({"params": {"qp": 5}}, r"TableCleaningParams.qp: expected a StiffnessQPParams"),

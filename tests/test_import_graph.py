@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("errors",),
     ("validation", "options"),
-    ("io_atomic", "config_loading", "envs.interface", "cleaning_task"),
+    ("io_atomic", "folder_lock", "config_loading", "envs.interface", "cleaning_task"),
     ("envs.registration",),
     ("episode_record", "kernels", "robot"),
     ("control", "optimize", "metrics"),

@@ -153,3 +153,13 @@ def test_one_definition_of_the_contact_phases() -> None:
     assert [is_contact_phase(int(p)) for p in phases] == is_contact_phase(phases).tolist()
     record = EpisodeRecord(**{**allocate_record(len(phases)), "phase": phases})
     np.testing.assert_array_equal(contact_mask(record), is_contact_phase(phases))
+
+
+def test_the_declared_env_kwargs_are_the_environments_keyword_arguments():
+    import inspect
+
+    from vicbench.envs.interface import ENV_KWARGS
+    from vicbench.envs.table_cleaning import TableCleaningEnv
+
+    names = [n for n in inspect.signature(TableCleaningEnv.__init__).parameters if n not in ("self", "condition")]
+    assert tuple(names) == ENV_KWARGS

@@ -135,7 +135,7 @@ def test_malformed_model_is_rejected_naming_file_and_field(
 def test_unexpected_member_and_pickles_and_non_archives(saved: tuple[Path, dict[str, np.ndarray]]) -> None:
     path, raw = saved
     np.savez(path, **raw, extra=np.zeros(2))
-    with pytest.raises(DataFormatError, match=r"unexpected field\(s\) \['extra'\]"):
+    with pytest.raises(DataFormatError, match=r"6 arrays, more than the 5 allowed"):
         load_model(path)
     np.savez(path, **{**raw, "means": np.array([object()], dtype=object)})
     with pytest.raises(DataFormatError, match=r"field 'means' cannot be read"):

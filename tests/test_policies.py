@@ -265,7 +265,9 @@ def test_sb3_loads_only_the_named_file_and_warns_that_models_are_pickles(tmp_pat
         make_policy("SB3", env, path=str(tmp_path / "agent"))  # agent.zip exists, but was not named
     with pytest.raises(ConfigError, match=r"params\.path must name the model file.*load only model files you trust"):
         make_policy("SB3", env)
-    with pytest.raises(VicbenchError, match=r"loading .*agent\.zip. failed .*runs code stored in the file"):
+    with pytest.raises(
+        VicbenchError, match=r"agent\.zip. cannot be loaded as a stable-baselines3 .*runs code stored in the file"
+    ):
         make_policy("SB3", env, path=str(tmp_path / "agent.zip"))
     doc = (Path(__file__).parents[1] / "docs/policies.md").read_text(encoding="utf-8")
     assert "zip of pickles" in doc and "runs code stored in it" in doc

@@ -29,13 +29,13 @@ class TankDrainer:
 
 
 class RandomStiffness:
-    """Uniform random stiffness, partly outside the box (the shield clips to it), seeded per episode."""
+    """Uniform random stiffness inside the action box (a proposal outside it is the policy's error), seeded."""
 
     def reset(self, seed=None):
         self.rng = np.random.default_rng(seed)
 
     def act(self, obs):
-        return self.rng.uniform(K_MIN - 50.0, K_MAX + 50.0, 3)
+        return self.rng.uniform(K_MIN, K_MAX, 3)
 
 
 class Recorder:

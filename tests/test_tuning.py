@@ -24,6 +24,15 @@ ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--seeds", "1", "--episode-seconds", "2.0", "--no-progress"]
 """2 s episodes: contact starts at about 1.47 s, so every trial has contact ticks to score."""
 
+PER_DISTURBANCE = (
+    "1_slow_lift",
+    "2_fast_lift",
+    "3_low_freq_shake",
+    "4_high_freq_shake",
+    "5_human_stop_stroke",
+    "6_human_stop_free",
+)
+
 
 def _documented(prefix: str) -> list[str]:
     """The arguments of the ``vicbench tune`` command of docs/tuning.md starting with ``prefix``."""
@@ -204,7 +213,8 @@ def test_tune_end_to_end_writes_the_outputs_and_best_params_feed_a_suite(
     # the held-out comparison ran on held-out seeds only, and was printed
     for folder in (out / "heldout").iterdir():
         ep = read_episodes_csv(folder / "episodes.csv")
-        assert set(ep["seed"]) == {HELDOUT_SEED_BASE} and set(ep["condition"]) == {"random", "disturbed"}
+        expected = set(PER_DISTURBANCE) if folder.name.endswith("per-disturbance") else {"random", "disturbed"}
+        assert set(ep["seed"]) == {HELDOUT_SEED_BASE} and set(ep["condition"]) == expected
     assert "| random | 1 |" in printed.out and "per-disturbance" in (out / "heldout.md").read_text()
     # best_params.yaml, unchanged, as a suite's policy parameters
     suite_file = tmp_path / "suite.yaml"

@@ -585,10 +585,9 @@ _GYM_MAKE_KWARGS = ("max_episode_steps", "disable_env_checker", "order_enforce")
 
 def _vicbench_env_kwargs() -> set[str]:
     """The keyword arguments of vicbench's environment (``condition`` is set by its env id)."""
-    from vicbench.envs.table_cleaning import TableCleaningEnv
+    from vicbench.envs.interface import ENV_KWARGS
 
-    names = set(inspect.signature(TableCleaningEnv.__init__).parameters) - {"self", "condition"}
-    return names | set(_GYM_MAKE_KWARGS)
+    return set(ENV_KWARGS) | set(_GYM_MAKE_KWARGS)
 
 
 def _check_kwarg_axis(sweep: SweepConfig, axis: Axis, where: str) -> None:
