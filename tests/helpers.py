@@ -114,3 +114,27 @@ def replace_zip_member(path: Path, name: str, blob: bytes) -> None:
         for k, v in members.items():
             z.writestr(k, v)
     path.write_bytes(buf.getvalue())
+
+
+K_MIN, K_MAX = 200.0, 1000.0
+"""The environments' default stiffness bounds, N/m."""
+
+
+class TankDrainer:
+    """The shield's adversary: stiff exactly where that drains the tank (e_j xd_j < 0), soft elsewhere."""
+
+    def reset(self, seed=None):
+        pass
+
+    def act(self, obs):
+        return np.where(obs["pos_error"] * obs["vel"] < 0.0, K_MAX, K_MIN)
+
+
+class RandomStiffness:
+    """Uniform random stiffness inside the action box (a proposal outside it is the policy's error), seeded."""
+
+    def reset(self, seed=None):
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs):
+        return self.rng.uniform(K_MIN, K_MAX, 3)

@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import qpsolvers
+from helpers import K_MAX, K_MIN, RandomStiffness, TankDrainer
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -13,28 +14,6 @@ import vicbench
 from vicbench.policies import ShieldedPolicy, make_policy, shielded
 from vicbench.policies.registry import policy_label
 from vicbench.policies.shield import PROJECTION_MARGIN, project_onto_tank_set, tank_row
-
-K_MIN, K_MAX = 200.0, 1000.0
-
-
-class TankDrainer:
-    """The adversary of the issue: stiff exactly where that drains the tank (e_j xd_j < 0), soft elsewhere."""
-
-    def reset(self, seed=None):
-        pass
-
-    def act(self, obs):
-        return np.where(obs["pos_error"] * obs["vel"] < 0.0, K_MAX, K_MIN)
-
-
-class RandomStiffness:
-    """Uniform random stiffness in the box, seeded per episode."""
-
-    def reset(self, seed=None):
-        self.rng = np.random.default_rng(seed)
-
-    def act(self, obs):
-        return self.rng.uniform(K_MIN, K_MAX, 3)
 
 
 def _run(env, policy, seed=0):

@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import qpsolvers
+from helpers import K_MAX, K_MIN, RandomStiffness, TankDrainer
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -14,28 +15,6 @@ from vicbench.policies import make_policy
 from vicbench.policies.registry import policy_label
 from vicbench.policies.shield import PROJECTION_MARGIN, project_onto_tank_set, tank_row
 from vicbench.policies.shield_lower import LowerOnlyShieldedPolicy, project_lower_only, shielded_lower
-
-K_MIN, K_MAX = 200.0, 1000.0
-
-
-class TankDrainer:
-    """Stiff exactly where that drains the tank (e_j xd_j < 0), soft elsewhere."""
-
-    def reset(self, seed=None):
-        pass
-
-    def act(self, obs):
-        return np.where(obs["pos_error"] * obs["vel"] < 0.0, K_MAX, K_MIN)
-
-
-class RandomStiffness:
-    """Uniform random stiffness inside the action box (a proposal outside it is the policy's error), seeded."""
-
-    def reset(self, seed=None):
-        self.rng = np.random.default_rng(seed)
-
-    def act(self, obs):
-        return self.rng.uniform(K_MIN, K_MAX, 3)
 
 
 class Recorder:
