@@ -68,3 +68,16 @@ def test_relative_policy_and_params_paths_work_on_ray_as_locally(tmp_path, capsy
     assert ray_rows["steps"].tolist() == local_rows["steps"].tolist()
     assert local_rows["steps"][0] == 300  # p.yaml's 0.3 s episode at 1 kHz
     assert set(glob.glob(os.path.join(tempfile.gettempdir(), "vicbench-ray-*"))) <= before
+
+
+def test_a_folder_holding_another_vicbench_is_not_put_on_the_ray_workers_path(tmp_path, monkeypatch):
+    from vicbench.benchmark.backends import _driver_pythonpath
+
+    checkout = tmp_path / "checkout"
+    (checkout / "vicbench").mkdir(parents=True)
+    (checkout / "vicbench" / "__init__.py").write_text("")
+    plain = tmp_path / "plugins"
+    plain.mkdir()
+    monkeypatch.setattr("sys.path", [str(checkout), str(plain), *__import__("sys").path])
+    entries = _driver_pythonpath().split(os.pathsep)
+    assert str(plain) in entries and str(checkout) not in entries

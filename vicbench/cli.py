@@ -295,11 +295,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
         from vicbench.benchmark.run_folder import extend_run_folder
 
         extend_run_folder(out, suite)
-    _warm_kernels()
     try:
         with sigterm_as_interrupt():
             result = run_suite(
-                suite, out, progress=not args.no_progress, retry_failed=args.retry_failed, backend=backend
+                suite,
+                out,
+                progress=not args.no_progress,
+                retry_failed=args.retry_failed,
+                backend=backend,
+                before_episodes=_warm_kernels,
             )
     except KeyboardInterrupt:
         _interrupted(out)

@@ -226,15 +226,22 @@ def _driver_pythonpath() -> str:
 
     Only folders outside the interpreter and outside any ``site-packages``/``dist-packages`` are added:
     putting a site folder on ``PYTHONPATH`` would reorder the workers' packages (and their editable-install
-    finders) ahead of the environment's own.
+    finders) ahead of the environment's own. A folder that holds a ``vicbench`` other than the driver's
+    (a checkout beside an installed package) is left out, so the workers import the driver's code.
     """
+    import vicbench
+
     prefixes = {os.path.realpath(p) for p in (sys.prefix, sys.base_prefix, sys.exec_prefix)}
+    ours = os.path.realpath(os.path.dirname(vicbench.__file__))
     entries = []
     for p in sys.path:
         full = os.path.realpath(p or os.getcwd())
         parts = set(Path(full).parts)
         if "site-packages" in parts or "dist-packages" in parts or full.endswith(".zip"):
             continue
+        other = os.path.join(full, "vicbench")
+        if os.path.isdir(other) and os.path.realpath(other) != ours:
+            continue  # a folder holding another vicbench (e.g. a checkout) would shadow the driver's on the workers
         if os.path.isdir(full) and not any(full == pre or full.startswith(pre + os.sep) for pre in prefixes):
             entries.append(full)
     old = os.environ.get("PYTHONPATH", "")

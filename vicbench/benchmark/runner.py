@@ -105,6 +105,7 @@ def run_suite(
     retry_failed: bool = False,
     on_episode: EpisodeCallback | None = None,
     backend: Backend | None = None,
+    before_episodes: Callable[[], None] | None = None,
 ) -> SuiteResult:
     """Run every episode of ``suite`` into ``run_dir``, resuming what is already there.
 
@@ -119,6 +120,8 @@ def run_suite(
             ``KeyboardInterrupt``, to stop the run: saved episodes are kept).
         backend: where the episodes run (:mod:`~vicbench.benchmark.backends`); default a
             :class:`~vicbench.benchmark.backends.LocalBackend` with ``workers`` processes.
+        before_episodes: called once, after the suite and the folder are checked and only if episodes are
+            to run (the command line compiles the kernels there, so a bad input fails at once).
 
     SIGTERM is handled like SIGINT (``KeyboardInterrupt``: workers stopped, saved episodes kept).
 
@@ -135,7 +138,18 @@ def run_suite(
     if callable(preflight):  # e.g. an unreachable Ray address: refused before the folder is touched
         preflight()
     with sigterm_as_interrupt(), claim_run_folder(run_dir, suite) as inputs:
-        return _run(suite, Path(run_dir), inputs, n_workers, progress, report, retry_failed, on_episode, backend)
+        return _run(
+            suite,
+            Path(run_dir),
+            inputs,
+            n_workers,
+            progress,
+            report,
+            retry_failed,
+            on_episode,
+            backend,
+            before_episodes,
+        )
 
 
 def _run(
@@ -148,6 +162,7 @@ def _run(
     retry_failed: bool,
     on_episode: EpisodeCallback | None,
     backend: Backend | None,
+    before_episodes: Callable[[], None] | None = None,
 ) -> SuiteResult:
     write_config(run_dir, suite.replace(workers=n_workers), inputs)
     result = SuiteResult(run_dir)
@@ -163,6 +178,8 @@ def _run(
             if stored.row["status"] != "ok":
                 result.failed.append(task.key)
 
+    if todo and before_episodes is not None:
+        before_episodes()
     with EpisodeProgress(len(todo) + len(result.skipped), len(result.skipped), enabled=progress) as bar:
 
         def done(task: EpisodeTask, row: dict[str, Any]) -> None:
