@@ -36,34 +36,24 @@ _PAPER = StiffnessQPParams()
 
 def _os_tunables() -> tuple[TunableParameter, ...]:
     out: list[TunableParameter] = []
-    for j, axis in enumerate("xyz"):
-        q = _PAPER.Q[j]
-        out.append(
-            TunableParameter(
-                f"Q_{axis}",
-                q / 10.0,
-                q * 10.0,
-                log=True,
-                key="Q",
-                index=j,
-                default=q,
-                description=f"force-tracking weight along {axis} (diagonal of Q), paper {q:g}",
+    for key, values, what in (
+        ("Q", _PAPER.Q, "force-tracking weight"),
+        ("R", _PAPER.R, "stiffness-regularisation weight"),
+    ):
+        for j, axis in enumerate("xyz"):
+            v = values[j]
+            out.append(
+                TunableParameter(
+                    f"{key}_{axis}",
+                    v / 10.0,
+                    v * 10.0,
+                    log=True,
+                    key=key,
+                    index=j,
+                    default=v,
+                    description=f"{what} along {axis} (diagonal of {key}), paper {v:g}",
+                )
             )
-        )
-    for j, axis in enumerate("xyz"):
-        r = _PAPER.R[j]
-        out.append(
-            TunableParameter(
-                f"R_{axis}",
-                r / 10.0,
-                r * 10.0,
-                log=True,
-                key="R",
-                index=j,
-                default=r,
-                description=f"stiffness-regularisation weight along {axis} (diagonal of R), paper {r:g}",
-            )
-        )
     out.append(
         TunableParameter(
             "eps",
