@@ -56,7 +56,7 @@ _NOISE_CHUNK = 1024
 
 
 ENV_KERNELS = (
-    *(f"env_tick.{name}" for name in ("control", "observe", "observation", "start_decision", "contact_force")),
+    *(f"env_tick.{name}" for name in ("control_step", "observe", "observation", "start_decision")),
     "observer.momentum",
 )
 """The compiled entry points an episode calls (``module.function``): if one is not cached, the first episode
@@ -330,12 +330,16 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             *model_args, q, qd, self._ref_mean, self._rot_d, par, gains, base_velocity, out, mj_ctrl, act, st,
             self._ep,
         )  # fmt: skip
+        step_args = self.loop.plant.kernel_step_args()
+        # One compiled call runs the tick's control and physics (when compiled code can call MuJoCo).
+        self._control_step_args = None if step_args is None else (*self._control_args, *step_args)
         self._observe_args = (
             v.mass_matrix, v.gravity, v.coriolis, v.joint_jacobians, v.joint_rotation, v.joint_translation,
             v.frame_placement, qd, out, self.observer.state, self.observer.tcp, st, self._ep,
             self._ref_mean, self._rec, self._rec_i, self._phase_of_tick,
         )  # fmt: skip
         self._q, self._qd = q, qd
+        self._foam_state = self.loop.plant.foam.state
         self._noise_left = 0
         self._stopped = False
         self._stop_time = math.nan
@@ -368,12 +372,75 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return Decision(k, code == 1)
 
     def run_ticks(self, decision: Decision, n: int) -> None:
-        """Up to ``n`` control ticks of ``decision``; stops early at a safety stop or the episode's end."""
-        advance, k, max_ticks = self._advance, decision.k, self._max_ticks
+        """Up to ``n`` 1 kHz ticks of ``decision``; stops early at a safety stop or the episode's end.
+
+        Each tick: disturbances (only where the schedule changes or one acts), the tank and the controller
+        then the physics step (one compiled call), Pinocchio's model terms at the state reached (for the
+        observer and the next tick), then the contact force, the observer, the record row, the reward sums and
+        the safety check (one compiled call). The loop holds its invariants in locals: it is the per-tick cost.
+        """
+        k = decision.k
+        p = self.params
+        plant = self.loop.plant
+        ctrl = self.loop.controller
+        views = ctrl.views
+        d = plant.data
+        schedule = self.schedule
+        n_ref, max_ticks, dt = self._n_ref, self._max_ticks, p.dt
+        control_step, control_step_args = tick.control_step, self._control_step_args
+        observe, observe_args = tick.observe, self._observe_args
+        out, q, qd, f_true, foam_state = self._out, self._q, self._qd, self._f_true, self._foam_state
+        table_site = plant.table_surface_position()
+        table_height, table_offset = p.scene.table_height, self._table_offset
+        noisy, safety_stop, pad_limit = p.torque_noise > 0.0, p.safety_stop, plant.pad_limit
         for _ in range(n):
-            advance(k)
-            if self._stopped or self._tick >= max_ticks:
+            i = self._tick
+            j = i if i < n_ref else n_ref - 1
+            if i >= schedule.next_change and not schedule.update(i):
+                self._undisturbed()  # back to the undisturbed commands
+            active = self._disturb(i * dt) if schedule.active else -1
+            ctrl.advance_blend()
+            if d.time != self._evaluated_at:  # the state moved since the last evaluation (e.g. a user's own tick)
+                views.evaluate(q, qd)
+            if control_step_args is not None:
+                status = control_step(*control_step_args, k, j)  # the tank, the controller, the physics step
+                if status:
+                    ctrl.raise_failure(status)
+            else:  # pragma: no cover - compiled code cannot call this MuJoCo build
+                status = tick.control(*self._control_args, k, j)
+                if status:
+                    ctrl.raise_failure(status)
+                plant.step()
+            if out[imp.O_ANY_SATURATED] != 0.0:
+                ctrl.saturation_count += 1
+            views.evaluate_new_state(q, qd)  # M, C, g, J at the state reached, for observer and next tick
+            self._evaluated_at = d.time
+            noise = self._next_noise() if noisy else self._no_noise  # joint torque sensors
+            contacts = d.contact  # the contact force that acted during this step (oracle: plant.contact_force())
+            axis = observe(
+                *observe_args, noise, j, i, d.efc_force, contacts.efc_address, contacts.frame, d.ncon, f_true,
+                foam_state, pad_limit(), active, table_site[2] - table_height - table_offset,
+            )  # fmt: skip
+            self._tick = i + 1
+            if axis >= 0 and safety_stop:
+                self._stopped = True
+                self._stop_time = i * dt + dt
+                self._stop_reason = f"force_limit_{'xyz'[axis]}"
                 break
+            if axis == -2:
+                raise np.linalg.LinAlgError("momentum observer: arm Jacobian is singular")
+            if i + 1 >= max_ticks:
+                break
+
+    def _next_noise(self) -> np.ndarray:
+        """The torque sensors' error of this tick: the same stream as one draw of 7 per tick, drawn 1024 ticks
+        at a time."""
+        if self._noise_left == 0:
+            self._noise = self._noise_rng.normal(0.0, self.params.torque_noise, (_NOISE_CHUNK, 7))
+            self._noise_left = _NOISE_CHUNK
+        noise = self._noise[_NOISE_CHUNK - self._noise_left]
+        self._noise_left -= 1
+        return noise
 
     def end_decision(self, decision: Decision) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Reward, termination and info of a decision whose ticks have run (the Gymnasium step's return)."""
@@ -411,56 +478,6 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         plant.set_tcp_external_force(human)
         st[tick.E_HUMAN : tick.E_HUMAN + 3] = human
         return active
-
-    # -- one control tick ------------------------------------------------------
-    def _advance(self, k: np.ndarray) -> None:
-        """One 1 kHz tick: disturbances, tank + controller (kernel), physics, model terms, observer (kernel)."""
-        p = self.params
-        loop = self.loop
-        plant = loop.plant
-        ctrl = loop.controller
-        views = ctrl.views
-        i = self._tick
-        j = i if i < self._n_ref else self._n_ref - 1
-        schedule = self.schedule
-        if i >= schedule.next_change and not schedule.update(i):
-            self._undisturbed()  # back to the undisturbed commands
-        active = self._disturb(i * p.dt) if schedule.active else -1
-        ctrl.advance_blend()
-        d = plant.data
-        if d.time != self._evaluated_at:  # the state moved since the last evaluation (e.g. a user's own tick)
-            views.evaluate(self._q, self._qd)
-        status = tick.control(*self._control_args, k, j)
-        if status:
-            ctrl.raise_failure(status)
-        if self._out[imp.O_ANY_SATURATED] != 0.0:
-            ctrl.saturation_count += 1
-        plant.step()
-        views.evaluate_new_state(self._q, self._qd)  # M, C, g, J at the state reached, for observer and next tick
-        self._evaluated_at = d.time
-        if p.torque_noise > 0.0:  # joint torque sensors
-            if self._noise_left == 0:  # the same stream as one draw of 7 per tick, drawn 1024 ticks at a time
-                self._noise = self._noise_rng.normal(0.0, p.torque_noise, (_NOISE_CHUNK, 7))
-                self._noise_left = _NOISE_CHUNK
-            noise = self._noise[_NOISE_CHUNK - self._noise_left]
-            self._noise_left -= 1
-        else:
-            noise = self._no_noise
-        f_true = self._f_true  # the contact force that acted during this step (oracle: plant.contact_force())
-        n_contacts = d.ncon
-        contacts = d.contact  # the kernel writes zeros when there is none
-        tick.contact_force(d.efc_force, contacts.efc_address, contacts.frame, n_contacts, f_true)
-        table_lift = plant.table_height - p.scene.table_height - self._table_offset
-        axis = tick.observe(*self._observe_args, noise, j, i, f_true, n_contacts > 0, active, table_lift)
-        self._rec[i, tick.R_FOAM_FORCE] = plant.foam.force
-        self._rec_i[i, tick.RI_PAD_LIMIT] = plant.pad_limit()
-        self._tick = i + 1
-        if axis >= 0 and p.safety_stop:
-            self._stopped = True
-            self._stop_time = i * p.dt + p.dt
-            self._stop_reason = f"force_limit_{'xyz'[axis]}"
-        elif axis == -2:
-            raise np.linalg.LinAlgError("momentum observer: arm Jacobian is singular")
 
     # -- observation / info ------------------------------------------------------
     def _observation(self) -> dict[str, np.ndarray]:

@@ -226,3 +226,23 @@ def test_restitution_prediction_is_analytic_for_a_linear_lossless_pad():
     assert e == pytest.approx(1.0, abs=1e-3)
     k0 = law.tangent_stiffness(1e-9)
     assert peak == pytest.approx(speed * math.sqrt(k0 * LAMBDA_Z), rel=0.05)
+
+
+@settings(max_examples=400, deadline=None)
+@given(
+    name=st.sampled_from(sorted(SPONGE_PRESETS)),
+    d=st.floats(-0.05, 0.08),
+    rate=st.floats(-5.0, 5.0),
+    z=st.floats(-1.0, 1.0),
+    step=st.floats(-0.01, 0.01),
+)
+def test_the_compiled_law_is_the_python_law_bit_for_bit(name, d, rate, z, step):
+    """``kernels.foam`` against :class:`FoamLaw` (its oracle), through the cap and both branches."""
+    from vicbench.kernels import foam as fk
+
+    law = _law(name)
+    par = np.zeros(fk.FP_SIZE)
+    par[: fk.FP_LAYER_K] = law.kernel_params()
+    assert fk.elastic(par, d) == law.elastic(d)
+    assert fk.force(par, d, rate, z) == law.force(d, rate, z)
+    assert fk.next_branch(par, z, step) == law.next_branch(z, step)

@@ -24,18 +24,13 @@ def _run(env: gym.Env, label: str, seed: int = 0, per_tick=None) -> vicbench.Epi
     policy = make_policy(label, env)
     obs, _ = env.reset(seed=seed)
     policy.reset(seed=seed)
-    if per_tick is not None:
-        plant = env.unwrapped.loop.plant
-        step = plant.step
-
-        def wrapped() -> None:
-            step()
-            per_tick(plant)
-
-        plant.step = wrapped
+    assert env.unwrapped.params.decision_every == 1  # one env step = one physics step: per_tick sees each
+    plant = env.unwrapped.loop.plant
     done = False
     while not done:
         obs, _, term, trunc, _ = env.step(policy.act(obs))
+        if per_tick is not None:
+            per_tick(plant)
         done = term or trunc
     return env.unwrapped.episode_record()
 

@@ -105,3 +105,74 @@ def test_plant_parameters_are_validated_with_the_field_name():
         SceneParams(timestep=0.01)
     with pytest.raises(ConfigError, match=r"SpongeContactParams\.mu_static"):
         SpongeContactParams(mu_static=0.1, mu_kinetic=0.5)
+
+
+def _drive(loop: ClosedLoop, i: int, x0: np.ndarray) -> np.ndarray:
+    """A scripted target: down into the table, a drag along -x (stick-slip at k = 1000), then lift off."""
+    z = loop.plant.params.table_height
+    if i < 1500:
+        return np.array([x0[0] + 0.1, x0[1], z - 0.04])
+    if i < 3000:
+        return np.array([x0[0] + 0.1 - 1e-4 * (i - 1500), x0[1], z - 0.04])
+    return np.array([x0[0] - 0.05, x0[1], z + 0.1])
+
+
+@pytest.mark.parametrize("stribeck", [True, False])
+def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck):
+    """``kernels.plant.physics_step`` (MuJoCo called from compiled code, the foam law and the Stribeck friction
+    compiled) against :meth:`MocaPlant.step_bindings` (the bindings and the Python laws): press, drag with
+    stick-slip, lift off, a table lift on the way; every state and every law value equal, every tick."""
+    from vicbench.kernels import mujoco_api
+
+    assert mujoco_api.AVAILABLE, f"no MuJoCo library for compiled code next to the bindings ({mujoco_api.LIBRARY})"
+    scene = SceneParams(stribeck_friction=stribeck)
+    compiled, bindings = ClosedLoop(scene), ClosedLoop(scene)
+    assert compiled.plant.kernel_step_args() is not None
+    x0, r0 = compiled.tcp_pose()
+    k = np.full(3, 1000.0)
+    kinds = set()
+    for i in range(3600):
+        x_d = _drive(compiled, i, x0)
+        for loop in (compiled, bindings):
+            loop.plant.set_table_lift(0.01 if 2000 <= i < 2300 else 0.0)
+            loop.controller.compute_into(*loop.kernel_args()[:2], x_d, r0, k, *loop.kernel_args()[2:])
+        compiled.plant.step()
+        bindings.plant.step_bindings()
+        a, b = compiled.plant, bindings.plant
+        for name in ("qpos", "qvel", "qfrc_applied", "efc_force"):
+            assert getattr(a.data, name).tobytes() == getattr(b.data, name).tobytes(), (i, name)
+        assert a.foam.state.tobytes() == b.foam.state.tobytes(), i
+        assert a.friction == b.friction, i
+        kinds.add((a.in_contact(), a.foam.force > 20.0))
+    assert kinds >= {(True, True), (False, False)}, kinds  # pressed hard, and free
+    if stribeck:
+        assert a.friction != a.params.sponge.mu_static * a.friction_scale  # the law moved it
+
+
+def test_mujoco_called_from_compiled_code_is_the_bindings_call():
+    """``kernels.mujoco_api``: mj_step1/mj_step2/mj_objectVelocity by symbol, on the bindings' own structs."""
+    import numba
+
+    from vicbench.kernels import mujoco_api as api
+
+    @numba.njit(cache=False)
+    def run(model, data, n, body, buf):
+        for _ in range(n):
+            api.mj_step1(model, data)
+            api.mj_object_velocity(model, data, api.OBJ_BODY, body, buf, 0)
+            api.mj_step2(model, data)
+
+    m = mujoco.MjModel.from_xml_string(
+        '<mujoco><worldbody><geom type="plane" size="1 1 .1"/>'
+        '<body pos="0 0 .3"><freejoint/><geom size=".05"/></body></worldbody></mujoco>'
+    )
+    a, b = mujoco.MjData(m), mujoco.MjData(m)
+    for d in (a, b):
+        d.qvel[:3] = (0.4, -0.2, 0.0)
+    buf, expected = np.zeros(6), np.zeros(6)
+    run(m._address, a._address, 700, 1, buf)  # falls, bounces, rolls
+    for _ in range(700):
+        mujoco.mj_step1(m, b)
+        mujoco.mj_objectVelocity(m, b, mujoco.mjtObj.mjOBJ_BODY, 1, expected, 0)
+        mujoco.mj_step2(m, b)
+    assert a.ncon > 0 and a.qpos.tobytes() == b.qpos.tobytes() and buf.tobytes() == expected.tobytes()

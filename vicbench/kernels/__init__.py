@@ -9,7 +9,12 @@ arrays and compiled once per machine (``@kernel``, :mod:`vicbench.kernels.jit`):
 * :mod:`~vicbench.kernels.impedance`: the whole-body impedance tick (eqs. 1-5, corrected eq. 4);
 * :mod:`~vicbench.kernels.observer`: the momentum observer;
 * :mod:`~vicbench.kernels.tank`: the energy tank update;
-* :mod:`~vicbench.kernels.exact_qp`: the exact N = 1 stiffness QP.
+* :mod:`~vicbench.kernels.exact_qp`: the exact N = 1 stiffness QP;
+* :mod:`~vicbench.kernels.mujoco_api`: MuJoCo's C entry points (``mj_step1``, ``mj_step2``,
+  ``mj_objectVelocity``) called from compiled code;
+* :mod:`~vicbench.kernels.foam`: the sponge's foam law and contact layer;
+* :mod:`~vicbench.kernels.plant`: one physics step (MuJoCo, the foam law, the Stribeck friction);
+* :mod:`~vicbench.kernels.env_tick`: the environment's tick around them.
 
 Every kernel has a test oracle, declared in :data:`ORACLES`: a NumPy (or
 pure-Python) twin named after it (``kernels/impedance.py`` <->
@@ -29,5 +34,8 @@ ORACLES: dict[str, tuple[str, ...]] = {
     "tank": ("vicbench/optimize/tank.py",),
     "exact_qp": ("tests/oracles/python_exact_qp.py",),
     "env_tick": ("vicbench/control/numpy_impedance.py", "vicbench/control/numpy_observer.py"),
+    "mujoco_api": ("mujoco",),
+    "foam": ("vicbench/robot/foam.py",),
+    "plant": ("vicbench/robot/plant.py",),
 }
 """Kernel module -> its oracles: twin files of this repository (named after the kernel) or outside libraries."""

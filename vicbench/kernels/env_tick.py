@@ -17,8 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from vicbench.kernels import impedance as imp
+from vicbench.kernels.foam import FS_FORCE
 from vicbench.kernels.jit import kernel
 from vicbench.kernels.observer import S_WRENCH, observer_update
+from vicbench.kernels.plant import physics_step
 from vicbench.kernels.tank import tank_advance
 
 # running state
@@ -61,7 +63,7 @@ R_STIFFNESS = 22
 R_TANK = 25
 R_HUMAN = 26
 R_TABLE_LIFT = 29
-R_FOAM_FORCE = 30  # written by the env after observe (the plant's foam law)
+R_FOAM_FORCE = 30  # the plant's foam law
 R_SIZE = 31
 
 # record columns (integers)
@@ -69,7 +71,7 @@ RI_PHASE = 0
 RI_IN_CONTACT = 1
 RI_DISTURBANCE = 2
 RI_SATURATED = 3
-RI_PAD_LIMIT = 4  # written by the env after observe (the plant's layer limits)
+RI_PAD_LIMIT = 4  # the plant's layer limits
 RI_SIZE = 5
 
 RECORD_COLUMNS: dict[str, tuple[str, int, int]] = {
@@ -145,6 +147,54 @@ def control(
 
 
 @kernel
+def control_step(
+    m: np.ndarray,
+    nle: np.ndarray,
+    g: np.ndarray,
+    j_world: np.ndarray,
+    rot_joint: np.ndarray,
+    pos_joint: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    ref: np.ndarray,
+    rot_d: np.ndarray,
+    par: np.ndarray,
+    gains: np.ndarray,
+    base_vel: np.ndarray,
+    out: np.ndarray,
+    ctrl: np.ndarray,
+    act: np.ndarray,
+    st: np.ndarray,
+    ep: np.ndarray,
+    model: int,
+    data: int,
+    site_xpos: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    qfrc_applied: np.ndarray,
+    pair_friction: np.ndarray,
+    foam_par: np.ndarray,
+    foam_state: np.ndarray,
+    plant_par: np.ndarray,
+    plant_state: np.ndarray,
+    buf: np.ndarray,
+    k: np.ndarray,
+    j: int,
+) -> int:
+    """:func:`control`, then (if it succeeded) the plant's physics step (:func:`vicbench.kernels.plant.physics_step`,
+    arguments ``model`` .. ``buf``); returns the control status."""
+    status = control(
+        m, nle, g, j_world, rot_joint, pos_joint, q, qd, ref, rot_d, par, gains, base_vel, out, ctrl, act, st, ep, k, j
+    )
+    if status == 0:
+        physics_step(
+            model, data, site_xpos, qpos, qvel, qfrc_applied, pair_friction, foam_par, foam_state, plant_par,
+            plant_state, buf,
+        )  # fmt: skip
+    return status
+
+
+@kernel
 def observe(
     m: np.ndarray,
     g: np.ndarray,
@@ -166,17 +216,27 @@ def observe(
     noise: np.ndarray,
     j: int,
     i: int,
+    efc_force: np.ndarray,
+    efc_address: np.ndarray,
+    contact_frame: np.ndarray,
+    n_contacts: int,
     f_true: np.ndarray,
-    in_contact: bool,
+    foam_state: np.ndarray,
+    pad_limit: bool,
     active: int,
     table_lift: float,
 ) -> int:
-    """After the physics step of tick ``i`` (reference row and phase ``j``): observer, record row ``i``, reward
-    sums, safety.
+    """After the physics step of tick ``i`` (reference row and phase ``j``): the contact force, observer,
+    record row ``i``, reward sums, safety.
 
-    ``noise`` (7,): the torque sensors' error added to the applied arm torque. Returns -1, or the axis
-    (0, 1, 2) on which the safety signal exceeded F_max (the largest excess).
+    ``noise`` (7,): the torque sensors' error added to the applied arm torque. ``efc_force``,
+    ``efc_address``, ``contact_frame``, ``n_contacts``: MuJoCo's contacts after the step
+    (:func:`contact_force` sums them into ``f_true``); ``foam_state``: the plant's foam law state
+    (``kernels.foam.FS_*``); ``pad_limit``: whether a limit of the pad's layer carried force. Returns -1, or
+    the axis (0, 1, 2) on which the safety signal exceeded F_max (the largest excess).
     """
+    contact_force(efc_force, efc_address, contact_frame, n_contacts, f_true)
+    in_contact = n_contacts > 0
     dt = ep[EP_DT]
     phase = phases[j]
     tau = np.empty(7)
@@ -209,12 +269,14 @@ def observe(
         st[E_DAMPING + c] = out[imp.O_DAMPING_T + c]
     row[R_TANK] = st[E_TANK]
     row[R_TABLE_LIFT] = table_lift
+    row[R_FOAM_FORCE] = foam_state[FS_FORCE]
     saturated = out[imp.O_ANY_SATURATED] != 0.0
     irow = rec_i[i]
     irow[RI_PHASE] = phase
     irow[RI_IN_CONTACT] = 1 if in_contact else 0
     irow[RI_DISTURBANCE] = active
     irow[RI_SATURATED] = 1 if saturated else 0
+    irow[RI_PAD_LIMIT] = 1 if pad_limit else 0
 
     st[E_TICKS] += 1.0
     if phase % 2 == 0:  # contact phase (stroke)

@@ -56,6 +56,7 @@ import mujoco
 import numpy as np
 
 from vicbench.errors import ConfigError
+from vicbench.kernels import foam as fk
 from vicbench.validation import check_range, declared, validate_fields
 
 __all__ = ["SPONGE_PRESETS", "FoamContact", "FoamLaw", "FoamMaterial", "drop_restitution", "sponge_preset"]
@@ -222,6 +223,15 @@ class FoamLaw:
             return -1.0 + (1.0 + branch) * math.exp(step / self._delta)
         return branch
 
+    def kernel_params(self) -> np.ndarray:
+        """The law's constants in the layout of :mod:`vicbench.kernels.foam` (``FP_H`` .. ``FP_DELTA``)."""
+        p = np.zeros(fk.FP_LAYER_K)
+        p[fk.FP_H], p[fk.FP_A], p[fk.FP_E_RATIO], p[fk.FP_EPS_D] = self._h, self._a, self._e_ratio, self._eps_d
+        p[fk.FP_CAP_D], p[fk.FP_CAP_F], p[fk.FP_CAP_SLOPE] = self._cap_d, self._cap_f, self._cap_slope
+        p[fk.FP_VISCOUS], p[fk.FP_HYSTERESIS] = self.material.viscous, self.material.hysteresis
+        p[fk.FP_DELTA] = self._delta
+        return p
+
     def compression_at(self, force: float) -> float:
         """Compression ``d`` at which the loading branch carries ``force`` N (bisection), m."""
         if force <= 0.0:
@@ -259,13 +269,10 @@ class FoamContact:
         "_layer_v",
         "_surface",
         "_vel",
-        "branch",
-        "compression",
-        "compression_rate",
-        "force",
         "law",
         "layer_damping",
         "layer_stiffness",
+        "state",
     )
 
     def __init__(
@@ -286,14 +293,47 @@ class FoamContact:
         self._layer_v = int(model.jnt_dofadr[layer_joint])
         self.layer_stiffness, self.layer_damping = float(layer_stiffness), float(layer_damping)
         self._vel = np.zeros(6)
+        self.state = np.zeros(fk.FS_SIZE)
+        """The running state (``kernels.foam.FS_*``): compression, its rate, force, branch; the compiled plant
+        step writes it in place."""
         self.reset()
+
+    @property
+    def compression(self) -> float:
+        """Compression ``d`` of the step about to be integrated, m."""
+        return float(self.state[fk.FS_COMPRESSION])
+
+    @property
+    def compression_rate(self) -> float:
+        """Its rate, m/s."""
+        return float(self.state[fk.FS_RATE])
+
+    @property
+    def force(self) -> float:
+        """The law's normal force, N (0 out of contact)."""
+        return float(self.state[fk.FS_FORCE])
+
+    @property
+    def branch(self) -> float:
+        """The hysteresis state ``z``."""
+        return float(self.state[fk.FS_BRANCH])
+
+    def kernel_args(self) -> tuple[np.ndarray, np.ndarray]:
+        """The constants (``kernels.foam.FP_*``) and the running state (``FS_*``, :attr:`state` itself) of
+        :func:`vicbench.kernels.foam.apply_foam`."""
+        par = np.zeros(fk.FP_SIZE)
+        par[: fk.FP_LAYER_K] = self.law.kernel_params()
+        par[fk.FP_LAYER_K] = self.layer_stiffness
+        par[fk.FP_LAYER_D] = self.layer_damping
+        par[fk.FP_FACE_SITE] = self._face
+        par[fk.FP_SURFACE_SITE] = self._surface
+        par[fk.FP_LAYER_QADR] = self._layer_q
+        par[fk.FP_LAYER_DADR] = self._layer_v
+        return par, self.state
 
     def reset(self) -> None:
         """Forget the contact history (call after ``mj_resetData``)."""
-        self.compression = 0.0
-        self.compression_rate = 0.0
-        self.force = 0.0
-        self.branch = 1.0
+        self.state[:] = (0.0, 0.0, 0.0, 1.0)
 
     def apply(self, model: mujoco.MjModel, data: mujoco.MjData) -> float:
         """Evaluate the law at the current state (kinematics from ``mj_step1``) and write it; return the force."""
@@ -303,18 +343,20 @@ class FoamContact:
         mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, self._face, buf, 0)
         depth = float(data.site_xpos[self._surface][2] - data.site_xpos[self._face][2])
         rate = float(surface_vz - buf[5])
+        st = self.state
         if depth > 0.0:
             # Hysteresis state: +1 at touch-down, then driven by the change of compression.
-            z = self.law.next_branch(self.branch, depth - self.compression) if self.compression > 0.0 else 1.0
+            previous = float(st[fk.FS_COMPRESSION])
+            z = self.law.next_branch(float(st[fk.FS_BRANCH]), depth - previous) if previous > 0.0 else 1.0
             f = self.law.force(depth, rate, z)
             data.qfrc_applied[self._layer_v] = f
-            self.branch = z
+            st[fk.FS_BRANCH] = z
         else:
             f = 0.0
             data.qfrc_applied[self._layer_v] = (
                 -self.layer_stiffness * data.qpos[self._layer_q] - self.layer_damping * data.qvel[self._layer_v]
             )
-        self.compression, self.compression_rate, self.force = depth, rate, f
+        st[fk.FS_COMPRESSION], st[fk.FS_RATE], st[fk.FS_FORCE] = depth, rate, f
         return f
 
 

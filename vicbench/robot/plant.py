@@ -15,6 +15,8 @@ import math
 import mujoco
 import numpy as np
 
+from vicbench.kernels import mujoco_api
+from vicbench.kernels import plant as pk
 from vicbench.robot.description import ARM_JOINTS, BASE_JOINTS, SKIN_LINK
 from vicbench.robot.foam import FoamContact, FoamLaw
 from vicbench.robot.mujoco_model import (
@@ -66,8 +68,9 @@ class MocaPlant:
         if m.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:  # pragma: no cover - scene invariant
             raise RuntimeError("the contact-force readout assumes elliptic friction cones")
         self._vel_buf = np.zeros(6)
-        self.friction = self.params.sponge.mu_static
-        self.friction_scale = 1.0
+        self._state = np.zeros(pk.PS_SIZE)  # friction coefficient, friction scale (kernels.plant.PS_*)
+        self._state[pk.PS_FRICTION] = self.params.sponge.mu_static
+        self._state[pk.PS_FRICTION_SCALE] = 1.0
         c = self.params.sponge
         tool = self.params.tool
         law = FoamLaw(c.material, c.pad_thickness, tool.pad_size[0] * tool.pad_size[1])
@@ -80,7 +83,39 @@ class MocaPlant:
             c.layer_stiffness,
             c.layer_damping,
         )
+        self._step_args = self._kernel_step_args() if mujoco_api.AVAILABLE else None
         self.reset()
+
+    def kernel_step_args(self) -> tuple | None:
+        """The arguments of :func:`vicbench.kernels.plant.physics_step`, the same objects for the plant's life
+        (MuJoCo's arrays are views of memory allocated once per ``MjData``); None when compiled code cannot
+        call MuJoCo (:data:`vicbench.kernels.mujoco_api.AVAILABLE`): then step with :meth:`step`."""
+        return self._step_args
+
+    def _kernel_step_args(self) -> tuple:
+        m, d = self.model, self.data
+        c = self.params.sponge
+        par = np.zeros(pk.PP_SIZE)
+        par[pk.PP_STRIBECK] = 1.0 if self.params.stribeck_friction else 0.0
+        par[pk.PP_MU_STATIC], par[pk.PP_MU_KINETIC], par[pk.PP_STRIBECK_VELOCITY] = (
+            c.mu_static, c.mu_kinetic, c.stribeck_velocity
+        )  # fmt: skip
+        par[pk.PP_SKIN_BODY], par[pk.PP_PAIR] = self._skin_body, self._pair
+        foam_par, foam_state = self.foam.kernel_args()
+        return (
+            m._address, d._address, d.site_xpos, d.qpos, d.qvel, d.qfrc_applied, m.pair_friction,
+            foam_par, foam_state, par, self._state, self._vel_buf,
+        )  # fmt: skip
+
+    @property
+    def friction(self) -> float:
+        """The sponge-table friction coefficient of the last step (Stribeck) or of the episode."""
+        return float(self._state[pk.PS_FRICTION])
+
+    @property
+    def friction_scale(self) -> float:
+        """This episode's multiplier of the friction law (surface variation)."""
+        return float(self._state[pk.PS_FRICTION_SCALE])
 
     # -- episode -------------------------------------------------------------
     def reset(
@@ -94,7 +129,7 @@ class MocaPlant:
 
         ``friction_scale`` multiplies the sponge's friction law for this episode (surface variation).
         """
-        self.friction_scale = float(friction_scale)
+        self._state[pk.PS_FRICTION_SCALE] = float(friction_scale)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[3:10] = self.params.arm_init if arm_q is None else arm_q
@@ -103,7 +138,7 @@ class MocaPlant:
         d.ctrl[:] = 0.0
         d.qpos[self._table_qadr] = table_offset
         d.ctrl[self._table_act] = table_offset
-        self.friction = self.params.sponge.mu_static * self.friction_scale
+        self._state[pk.PS_FRICTION] = self.params.sponge.mu_static * self.friction_scale
         m.pair_friction[self._pair, 0:2] = self.friction
         mujoco.mj_forward(m, d)
         self.foam.reset()
@@ -133,6 +168,10 @@ class MocaPlant:
     def table_height(self) -> float:
         """Height of the table's top surface, m."""
         return float(self.data.site_xpos[self._table_surface][2])
+
+    def table_surface_position(self) -> np.ndarray:
+        """A live view (3,) of the table surface site's world position (changes in place with every step)."""
+        return self.data.site_xpos[self._table_surface]
 
     @property
     def table_velocity(self) -> float:
@@ -198,16 +237,26 @@ class MocaPlant:
         written into the contact layer's joint (holder and layer feel it equal and opposite); the friction
         coefficient follows the layer's slip speed; ``mj_step2`` integrates.
         """
+        if self._step_args is not None:
+            pk.physics_step(*self._step_args)
+        else:  # pragma: no cover - a mujoco build without its shared library
+            self.step_bindings()
+
+    def step_bindings(self) -> None:
+        """:meth:`step` through MuJoCo's Python bindings and :meth:`FoamContact.apply` (the compiled step's
+        oracle, and the path when MuJoCo's library is not available to compiled code)."""
         m, d = self.model, self.data
         mujoco.mj_step1(m, d)
         self.foam.apply(m, d)
         if self.params.stribeck_friction:
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, self._skin_body, self._vel_buf, 0)
-            slip = math.hypot(self._vel_buf[3], self._vel_buf[4])
+            vx, vy = self._vel_buf[3], self._vel_buf[4]
+            slip = math.sqrt(vx * vx + vy * vy)  # not math.hypot: its last bit differs between Python and libm
             c = self.params.sponge
-            mu = c.mu_kinetic + (c.mu_static - c.mu_kinetic) * math.exp(-((slip / c.stribeck_velocity) ** 2))
+            u = slip / c.stribeck_velocity  # u * u, not u ** 2 (pow), as the compiled step computes it
+            mu = c.mu_kinetic + (c.mu_static - c.mu_kinetic) * math.exp(-(u * u))
             mu *= self.friction_scale
-            self.friction = mu
+            self._state[pk.PS_FRICTION] = mu
             m.pair_friction[self._pair, 0] = mu
             m.pair_friction[self._pair, 1] = mu
         mujoco.mj_step2(m, d)
