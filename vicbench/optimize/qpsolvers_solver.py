@@ -32,7 +32,6 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sps
 
 from vicbench.errors import BackendFailureError, ConfigError
 from vicbench.optimize.params import StiffnessQPParams
@@ -238,6 +237,7 @@ class QpsolversSolver:
         backend gives no duals, ``0.0`` if there is no tank row).
         """
         import qpsolvers
+        import scipy.sparse as sps  # here, not at import: the environments import this package without it
 
         pc = precondition(m)
         if pc.S.size == 0:  # every variable fixed: nothing left to optimise
