@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 from gymnasium import spaces
 
@@ -47,6 +48,7 @@ from vicbench.episode_record import RECORD_FIELDS, EpisodeRecord
 from vicbench.errors import ConfigError
 from vicbench.kernels import env_tick as tick
 from vicbench.kernels import impedance as imp
+from vicbench.kernels import mujoco_api
 from vicbench.kernels.jit import announce_compile
 from vicbench.optimize import DampingModel
 from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
@@ -56,8 +58,9 @@ _NOISE_CHUNK = 1024
 
 
 ENV_KERNELS = (
-    *(f"env_tick.{name}" for name in ("control_step", "observe", "observation", "start_decision")),
+    *(f"env_tick.{name}" for name in ("run_ticks", "control_step", "observe", "observation", "start_decision")),
     "observer.momentum",
+    "rigid_body.rigid_body_terms",
 )
 """The compiled entry points an episode calls (``module.function``): if one is not cached, the first episode
 compiles, and the environment says so."""
@@ -278,6 +281,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._rot_d = np.ascontiguousarray(TOOL_DOWN, dtype=np.float64)
         self._k_buf = np.zeros(3)
         self._no_noise = np.zeros(7)
+        self._noise = np.zeros((1, 7))  # replaced by the first chunk of a noisy episode
+        self._run_result = np.zeros(tick.RT_SIZE, dtype=np.int64)
         self._obs_slices = tuple((key, slice(a, a + n)) for key, a, n in tick.OBS_LAYOUT)
         self._human_zero = np.zeros(3)
         self._f_true = np.zeros(3)
@@ -306,8 +311,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         friction_scale = 1.0 + float(jitter_rng.uniform(-1.0, 1.0)) * p.friction_jitter
         self.loop.reset(arm_q=self.start_configuration, friction_scale=friction_scale, table_offset=self._table_offset)
         plant = self.loop.plant
-        self.observer.reset(plant.q, plant.qd)
-        self._evaluated_at = math.nan  # simulated time of the state the model views hold
+        self.observer.reset(plant.q, plant.qd)  # evaluates the model views at the start state
+        self._evaluated_at = plant.data.time  # simulated time of the state the model views hold
         self._tick = 0
         st = self._st
         st[:] = 0.0
@@ -334,12 +339,23 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         # One compiled call runs the tick's control and physics (when compiled code can call MuJoCo).
         self._control_step_args = None if step_args is None else (*self._control_args, *step_args)
         self._observe_args = (
-            v.mass_matrix, v.gravity, v.coriolis, v.joint_jacobians, v.joint_rotation, v.joint_translation,
+            v.mass_matrix, v.gravity, v.coriolis_t_qd, v.joint_jacobians, v.joint_rotation, v.joint_translation,
             v.frame_placement, qd, out, self.observer.state, self.observer.tcp, st, self._ep,
             self._ref_mean, self._rec, self._rec_i, self._phase_of_tick,
         )  # fmt: skip
         self._q, self._qd = q, qd
         self._foam_state = self.loop.plant.foam.state
+        plant = self.loop.plant
+        layout = mujoco_api.DATA_LAYOUT
+        # Undisturbed ticks run in one compiled call (run_ticks) when compiled code can read MuJoCo's data.
+        self._run_args = None
+        if step_args is not None and layout is not None:
+            self._run_args = (
+                *self._control_step_args, *v.model_args(), v.joint_rotations, v.joint_translations,
+                v.coriolis_t_qd, v.frame_placement, self.observer.state, self.observer.tcp, self._rec, self._rec_i,
+                self._phase_of_tick, layout, plant.pad_limit_joints(), int(mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT),
+                plant.table_surface_site(), p.scene.table_height, self._table_offset, self._f_true, p.safety_stop,
+            )  # fmt: skip
         self._noise_left = 0
         self._stopped = False
         self._stop_time = math.nan
@@ -393,8 +409,47 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         table_site = plant.table_surface_position()
         table_height, table_offset = p.scene.table_height, self._table_offset
         noisy, safety_stop, pad_limit = p.torque_noise > 0.0, p.safety_stop, plant.pad_limit
-        for _ in range(n):
+        run_args, result = self._run_args, self._run_result
+        left = n
+        while left > 0:
             i = self._tick
+            if (
+                run_args is not None
+                and not schedule.active
+                and i < schedule.next_change
+                and not ctrl.blending
+                and d.time == self._evaluated_at
+            ):
+                # The undisturbed ticks up to the next schedule change in one compiled call: the same ticks.
+                batch = min(left, schedule.next_change - i)
+                row = -1
+                if noisy:
+                    if self._noise_left == 0:
+                        self._refill_noise()
+                    batch = min(batch, self._noise_left)
+                    row = _NOISE_CHUNK - self._noise_left
+                tick.run_ticks(*run_args, self._noise, row, k, i, batch, n_ref, max_ticks, result)
+                ran = int(result[tick.RT_TICKS])
+                self._tick = i + ran
+                if noisy:
+                    self._noise_left -= ran
+                ctrl.saturation_count += int(result[tick.RT_SATURATED])
+                self._evaluated_at = d.time
+                if result[tick.RT_STATUS]:
+                    ctrl.raise_failure(int(result[tick.RT_STATUS]))
+                axis = int(result[tick.RT_AXIS])
+                if axis == -2:
+                    raise np.linalg.LinAlgError("momentum observer: arm Jacobian is singular")
+                if axis >= 0:  # a safety stop (run_ticks stops there only when the monitor is on)
+                    self._stopped = True
+                    self._stop_time = (self._tick - 1) * dt + dt
+                    self._stop_reason = f"force_limit_{'xyz'[axis]}"
+                    break
+                if self._tick >= max_ticks:
+                    break
+                left -= ran
+                continue
+            left -= 1
             j = i if i < n_ref else n_ref - 1
             if i >= schedule.next_change and not schedule.update(i):
                 self._undisturbed()  # back to the undisturbed commands
@@ -432,12 +487,15 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             if i + 1 >= max_ticks:
                 break
 
+    def _refill_noise(self) -> None:
+        self._noise = self._noise_rng.normal(0.0, self.params.torque_noise, (_NOISE_CHUNK, 7))
+        self._noise_left = _NOISE_CHUNK
+
     def _next_noise(self) -> np.ndarray:
         """The torque sensors' error of this tick: the same stream as one draw of 7 per tick, drawn 1024 ticks
         at a time."""
         if self._noise_left == 0:
-            self._noise = self._noise_rng.normal(0.0, self.params.torque_noise, (_NOISE_CHUNK, 7))
-            self._noise_left = _NOISE_CHUNK
+            self._refill_noise()
         noise = self._noise[_NOISE_CHUNK - self._noise_left]
         self._noise_left -= 1
         return noise

@@ -53,7 +53,9 @@ def test_tick_equals_the_numpy_controller_and_observer_tick_by_tick():
         obs, _reward, term, trunc, info = env.step(k)
         got = ctrl.last_output()
         assert_close(got.arm_torque, want.arm_torque, rtol=1e-12, what=f"arm torque, tick {i}")
-        assert_close(got.base_velocity, want.base_velocity, rtol=1e-12, atol=1e-300, what=f"base command, tick {i}")
+        # The compiled rigid-body terms and the oracle's Pinocchio differ by rounding (1e-15 relative): at the
+        # base command's scale (its limit, ~0.5 m/s) that is far below 1e-15 m/s.
+        assert_close(got.base_velocity, want.base_velocity, rtol=1e-12, atol=1e-15, what=f"base command, tick {i}")
         f_hat = observer.update(loop.plant.q, loop.plant.qd, got.arm_torque, dt)
         assert_close(obs["force_est"], f_hat, rtol=1e-10, atol=1e-12, what=f"F_ext_hat, tick {i}")
         rec = u.episode_record()
@@ -199,3 +201,31 @@ def test_the_contact_force_kernel_is_the_plants_numpy_readout_bit_for_bit():
         if term or trunc:
             break
     assert touched > 100
+
+
+@pytest.mark.parametrize(("policy", "every"), [("OS", 1), ("HS", 20)])
+def test_the_compiled_tick_loop_is_the_per_tick_path_bit_for_bit(policy, every):
+    """Undisturbed ticks run in one compiled call (``kernels.env_tick.run_ticks``), ticks where a disturbance
+    acts one by one through Python. A lift of 0 m changes no command, so the episode with it (its window on
+    the per-tick path) must equal the one without (all on the compiled loop), every tick, bit for bit."""
+    from vicbench.envs.disturbances import TableLift
+    from vicbench.policies import make_policy
+
+    def episode(disturbances):
+        env = _env(disturbances=disturbances, max_episode_seconds=4.0, decision_every=every)
+        policy_ = make_policy(policy, env.unwrapped)
+        obs, _ = env.reset(seed=2)
+        policy_.reset(seed=2)
+        rewards, done = [], False
+        while not done:
+            obs, reward, term, trunc, _ = env.step(policy_.act(obs))
+            rewards.append(reward)
+            done = term or trunc
+        return np.array(rewards), env.unwrapped.episode_record()
+
+    lift = TableLift(name="nothing", phase=0, delay=0.5, amplitude=0.0, speed=0.1, hold=1.0)
+    (r_fast, fast), (r_mixed, mixed) = episode([]), episode([lift])
+    assert (mixed.disturbance >= 0).sum() > 500 and (mixed.disturbance < 0).sum() > 500  # both paths ran
+    assert np.array_equal(r_fast, r_mixed)
+    for name in ("pos", "vel", "force_true", "force_est", "stiffness", "tank_energy", "foam_force", "pad_limit"):
+        assert np.array_equal(getattr(fast, name), getattr(mixed, name)), name

@@ -115,8 +115,10 @@ def test_tcp_kinematics_matches_pinocchio_frame(loop, seed):
     tcp_kinematics(
         views.joint_jacobians, views.joint_rotation, views.joint_translation, views.frame_placement, pos, rot, jac
     )
-    placement = pin.updateFramePlacement(views.model, views.data, views.frame_id)
-    ref_jac = pin.getFrameJacobian(views.model, views.data, views.frame_id, pin.LOCAL_WORLD_ALIGNED)
+    data = views.model.createData()  # Pinocchio's own evaluation: the oracle of the compiled terms
+    pin.computeJointJacobians(views.model, data, q)
+    placement = pin.updateFramePlacement(views.model, data, views.frame_id)
+    ref_jac = pin.getFrameJacobian(views.model, data, views.frame_id, pin.LOCAL_WORLD_ALIGNED)
     assert_close(pos, placement.translation, rtol=RTOL, what="TCP position")
     assert_close(rot, placement.rotation, rtol=RTOL, what="TCP rotation")
     assert_close(jac, ref_jac, rtol=RTOL, what="TCP Jacobian")

@@ -271,12 +271,15 @@ def _warm_kernels() -> None:
     import gymnasium as gym
 
     from vicbench import ENV_IDS
+    from vicbench.envs.disturbances import HumanStop
 
     t0 = time.perf_counter()
-    env = gym.make(ENV_IDS["nominal"], max_episode_seconds=0.002)  # prints "compiling kernels, once per install"
-    env.reset(seed=0)
-    env.step(env.action_space.low)
-    env.close()
+    # An undisturbed tick (the compiled loop) and a disturbed one (the per-tick path) compile every kernel.
+    for disturbances in ([], [HumanStop(phase=0, delay=0.0, duration=0.01)]):
+        env = gym.make(ENV_IDS["nominal"], max_episode_seconds=0.002, disturbances=disturbances)
+        env.reset(seed=0)  # the first prints "compiling kernels, once per install"
+        env.step(env.action_space.low)
+        env.close()
     print(f"vicbench: kernels compiled in {time.perf_counter() - t0:.0f} s; starting the episodes", file=sys.stderr)
 
 

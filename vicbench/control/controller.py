@@ -147,6 +147,11 @@ class WholeBodyImpedanceController:
         self._set_gains((1 - a) * h0 + a * h1, (1 - a) * k0 + a * k1, (1 - a) * d0 + a * d1)
 
     @property
+    def blending(self) -> bool:
+        """Whether a mode blend is under way (:meth:`advance_blend` changes the gains at the next tick)."""
+        return self._blend_left > 0
+
+    @property
     def weights(self) -> np.ndarray:
         """Current diagonal of H (10,)."""
         return self._h.copy()

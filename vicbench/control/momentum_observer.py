@@ -16,9 +16,9 @@ sec. 1). The human's wrench at the handle, measured by the interface's F/T
 sensor, is subtracted to decouple the two, as on the real robot.
 
 The update runs as a compiled kernel (:func:`vicbench.kernels.observer.observer_update`)
-on the Pinocchio evaluation it shares with the controller
-(:class:`~vicbench.control.model_views.ModelViews`: one ``computeAllTerms``
-per state); :class:`~vicbench.control.numpy_observer.NumpyMomentumObserver`
+on the model evaluation it shares with the controller
+(:class:`~vicbench.control.model_views.ModelViews`: one compiled rigid-body
+pass per state, Pinocchio its oracle); :class:`~vicbench.control.numpy_observer.NumpyMomentumObserver`
 is the NumPy oracle.
 """
 
@@ -73,11 +73,11 @@ class MomentumObserver:
     def advance(self, q: np.ndarray, qd: np.ndarray, tau_arm: np.ndarray, dt: float) -> None:
         """:meth:`update` without the returned copy (the estimate is in :attr:`state`)."""
         views = self.views
-        views.evaluate_with_coriolis(q, qd)  # M, g, C and the joint Jacobians, shared with the next tick
+        views.evaluate(q, qd)  # M, g, C^T qd and the joint Jacobians, shared with the next tick
         ok = kern.observer_update(
             views.mass_matrix,
             views.gravity,
-            views.coriolis,
+            views.coriolis_t_qd,
             views.joint_jacobians,
             views.joint_rotation,
             views.joint_translation,

@@ -4,7 +4,9 @@ Each module is one piece of the control tick, written as loops over small
 arrays and compiled once per machine (``@kernel``, :mod:`vicbench.kernels.jit`):
 
 * :mod:`~vicbench.kernels.linalg`: Cholesky solve, Jacobi eigendecomposition, SO(3) log;
-* :mod:`~vicbench.kernels.kinematics`: TCP pose and Jacobian from Pinocchio's joint results;
+* :mod:`~vicbench.kernels.rigid_body`: M, ``C qd + g``, g, ``C^T qd``, joint placements and Jacobians at
+  (q, qd) (Pinocchio's ``computeAllTerms``, compiled);
+* :mod:`~vicbench.kernels.kinematics`: TCP pose and Jacobian from the joint results;
 * :mod:`~vicbench.kernels.damping`: double-diagonalisation damping;
 * :mod:`~vicbench.kernels.impedance`: the whole-body impedance tick (eqs. 1-5, corrected eq. 4);
 * :mod:`~vicbench.kernels.observer`: the momentum observer;
@@ -37,5 +39,6 @@ ORACLES: dict[str, tuple[str, ...]] = {
     "mujoco_api": ("mujoco",),
     "foam": ("vicbench/robot/foam.py",),
     "plant": ("vicbench/robot/plant.py",),
+    "rigid_body": ("pinocchio",),
 }
 """Kernel module -> its oracles: twin files of this repository (named after the kernel) or outside libraries."""

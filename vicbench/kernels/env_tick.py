@@ -17,10 +17,12 @@ from __future__ import annotations
 import numpy as np
 
 from vicbench.kernels import impedance as imp
+from vicbench.kernels import mujoco_api as api
 from vicbench.kernels.foam import FS_FORCE
 from vicbench.kernels.jit import kernel
 from vicbench.kernels.observer import S_WRENCH, observer_update
 from vicbench.kernels.plant import physics_step
+from vicbench.kernels.rigid_body import rigid_body_terms
 from vicbench.kernels.tank import tank_advance
 
 # running state
@@ -198,7 +200,7 @@ def control_step(
 def observe(
     m: np.ndarray,
     g: np.ndarray,
-    cor: np.ndarray,
+    ct_qd: np.ndarray,
     j_world: np.ndarray,
     rot_joint: np.ndarray,
     pos_joint: np.ndarray,
@@ -236,13 +238,48 @@ def observe(
     the axis (0, 1, 2) on which the safety signal exceeded F_max (the largest excess).
     """
     contact_force(efc_force, efc_address, contact_frame, n_contacts, f_true)
-    in_contact = n_contacts > 0
+    return observe_core(
+        m, g, ct_qd, j_world, rot_joint, pos_joint, frame, qd, out, obs_state, tcp, st, ep, ref, rec, rec_i,
+        phases, noise, j, i, f_true, n_contacts > 0, foam_state, pad_limit, active, table_lift,
+    )  # fmt: skip
+
+
+@kernel
+def observe_core(
+    m: np.ndarray,
+    g: np.ndarray,
+    ct_qd: np.ndarray,
+    j_world: np.ndarray,
+    rot_joint: np.ndarray,
+    pos_joint: np.ndarray,
+    frame: np.ndarray,
+    qd: np.ndarray,
+    out: np.ndarray,
+    obs_state: np.ndarray,
+    tcp: np.ndarray,
+    st: np.ndarray,
+    ep: np.ndarray,
+    ref: np.ndarray,
+    rec: np.ndarray,
+    rec_i: np.ndarray,
+    phases: np.ndarray,
+    noise: np.ndarray,
+    j: int,
+    i: int,
+    f_true: np.ndarray,
+    in_contact: bool,
+    foam_state: np.ndarray,
+    pad_limit: bool,
+    active: int,
+    table_lift: float,
+) -> int:
+    """:func:`observe` with the contact force ``f_true`` summed already (``in_contact``: any contact)."""
     dt = ep[EP_DT]
     phase = phases[j]
     tau = np.empty(7)
     for c in range(7):
         tau[c] = out[imp.O_ARM + c] + noise[c]
-    if not observer_update(m, g, cor, j_world, rot_joint, pos_joint, frame, qd, tau, ep[EP_GAIN], dt, obs_state, tcp):
+    if not observer_update(m, g, ct_qd, j_world, rot_joint, pos_joint, frame, qd, tau, ep[EP_GAIN], dt, obs_state, tcp):
         return -2
     row = rec[i]
     row[R_T] = i * dt
@@ -401,3 +438,172 @@ def start_decision(
     if code >= 0:
         begin_decision(st, applied_damping, two_zeta)
     return code
+
+
+@kernel
+def contact_force_in_data(data: int, layout: np.ndarray, out: np.ndarray) -> int:
+    """:func:`contact_force` reading the contacts and constraint forces straight from the ``mjData`` at
+    ``data`` (offsets ``layout``, :data:`vicbench.kernels.mujoco_api.DATA_LAYOUT`); returns ``ncon``. The same
+    sum in the same order, so the same bits."""
+    n = api.load_i32(data + layout[api.DL_NCON])
+    contacts = api.load_i64(data + layout[api.DL_CONTACT])
+    efc_force = api.load_i64(data + layout[api.DL_EFC_FORCE])
+    size = layout[api.DL_CONTACT_SIZE]
+    frame = layout[api.DL_CONTACT_FRAME]
+    address = layout[api.DL_CONTACT_EFC_ADDRESS]
+    for c in range(3):
+        acc = 0.0
+        for i in range(n):
+            contact = contacts + i * size
+            a = api.load_i32(contact + address)
+            for j in range(3):
+                v = api.load_f64(efc_force + 8 * (a + j)) * api.load_f64(contact + frame + 8 * (3 * j + c))
+                acc = v if i == 0 and j == 0 else acc + v
+        out[c] = -acc if n > 0 else 0.0
+    return n
+
+
+@kernel
+def pad_limit_in_data(data: int, layout: np.ndarray, pad_joints: np.ndarray, limit_type: int) -> bool:
+    """Whether a joint-limit constraint of one of ``pad_joints`` carries force in the ``mjData`` at ``data``
+    (:meth:`vicbench.robot.plant.MocaPlant.pad_limit`, read from the struct)."""
+    if api.load_i32(data + layout[api.DL_NL]) == 0:
+        return False
+    n = api.load_i32(data + layout[api.DL_NEFC])
+    types = api.load_i64(data + layout[api.DL_EFC_TYPE])
+    ids = api.load_i64(data + layout[api.DL_EFC_ID])
+    forces = api.load_i64(data + layout[api.DL_EFC_FORCE])
+    for r in range(n):
+        if api.load_i32(types + 4 * r) != limit_type:
+            continue
+        jid = api.load_i32(ids + 4 * r)
+        for p in range(pad_joints.size):
+            if pad_joints[p] == jid and api.load_f64(forces + 8 * r) != 0.0:
+                return True
+    return False
+
+
+# run_ticks results
+RT_TICKS = 0  # ticks run
+RT_SATURATED = 1  # ticks with a saturated arm torque
+RT_STATUS = 2  # the controller's failure status (0: none)
+RT_AXIS = 3  # -1, the axis of a safety signal above F_max (0..2, the last tick's), or -2: observer failure
+RT_SIZE = 4
+
+
+@kernel
+def run_ticks(
+    m: np.ndarray,
+    nle: np.ndarray,
+    g: np.ndarray,
+    j_world: np.ndarray,
+    rot_joint: np.ndarray,
+    pos_joint: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    ref: np.ndarray,
+    rot_d: np.ndarray,
+    par: np.ndarray,
+    gains: np.ndarray,
+    base_vel: np.ndarray,
+    out: np.ndarray,
+    ctrl: np.ndarray,
+    act: np.ndarray,
+    st: np.ndarray,
+    ep: np.ndarray,
+    model: int,
+    data: int,
+    site_xpos: np.ndarray,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    qfrc_applied: np.ndarray,
+    pair_friction: np.ndarray,
+    foam_par: np.ndarray,
+    foam_state: np.ndarray,
+    plant_par: np.ndarray,
+    plant_state: np.ndarray,
+    buf: np.ndarray,
+    jtype: np.ndarray,
+    axis: np.ndarray,
+    parent: np.ndarray,
+    place_rot: np.ndarray,
+    place_pos: np.ndarray,
+    mass: np.ndarray,
+    lever: np.ndarray,
+    inertia: np.ndarray,
+    gravity: np.ndarray,
+    joint_rots: np.ndarray,
+    joint_trans: np.ndarray,
+    ct_qd: np.ndarray,
+    frame: np.ndarray,
+    obs_state: np.ndarray,
+    tcp: np.ndarray,
+    rec: np.ndarray,
+    rec_i: np.ndarray,
+    phases: np.ndarray,
+    layout: np.ndarray,
+    pad_joints: np.ndarray,
+    limit_type: int,
+    table_site: int,
+    table_height: float,
+    table_offset: float,
+    f_true: np.ndarray,
+    safety_stop: bool,
+    noise: np.ndarray,
+    noise_row: int,
+    k: np.ndarray,
+    i0: int,
+    n: int,
+    n_ref: int,
+    max_ticks: int,
+    result: np.ndarray,
+) -> None:
+    """Up to ``n`` undisturbed ticks from tick ``i0`` in one call, each exactly the environment's tick: the tank
+    and the controller (:func:`control`), the physics step (:func:`vicbench.kernels.plant.physics_step`), the
+    model terms at the state reached (:func:`vicbench.kernels.rigid_body.rigid_body_terms` into the arrays
+    ``m`` .. ``ct_qd`` the kernels read), the contact force and the pad's limits read from the ``mjData``,
+    then :func:`observe_core` (no disturbance acts: the caller runs the ticks where one does itself).
+
+    ``noise``: the sensor noise chunk, row ``noise_row`` for the first tick (-1: no noise). Stops after a
+    controller failure, an observer failure, a safety stop (``safety_stop``) or tick ``max_ticks``; ``result``
+    (``RT_*``) says how many ticks ran and why it stopped.
+    """
+    zero = np.zeros(7)
+    result[RT_TICKS] = 0
+    result[RT_SATURATED] = 0
+    result[RT_STATUS] = 0
+    result[RT_AXIS] = -1
+    for t in range(n):
+        i = i0 + t
+        j = i if i < n_ref else n_ref - 1
+        status = control(
+            m, nle, g, j_world, rot_joint, pos_joint, q, qd, ref, rot_d, par, gains, base_vel, out, ctrl, act, st,
+            ep, k, j,
+        )  # fmt: skip
+        if status != 0:
+            result[RT_STATUS] = status
+            return
+        physics_step(
+            model, data, site_xpos, qpos, qvel, qfrc_applied, pair_friction, foam_par, foam_state, plant_par,
+            plant_state, buf,
+        )  # fmt: skip
+        if out[imp.O_ANY_SATURATED] != 0.0:
+            result[RT_SATURATED] += 1
+        rigid_body_terms(
+            jtype, axis, parent, place_rot, place_pos, mass, lever, inertia, gravity, q, qd, joint_rots,
+            joint_trans, j_world, m, nle, g, ct_qd,
+        )  # fmt: skip
+        ncon = contact_force_in_data(data, layout, f_true)
+        pad = pad_limit_in_data(data, layout, pad_joints, limit_type)
+        table_lift = site_xpos[table_site, 2] - table_height - table_offset
+        tick_noise = noise[noise_row + t] if noise_row >= 0 else zero
+        code = observe_core(
+            m, g, ct_qd, j_world, rot_joint, pos_joint, frame, qd, out, obs_state, tcp, st, ep, ref, rec, rec_i,
+            phases, tick_noise, j, i, f_true, ncon > 0, foam_state, pad, -1, table_lift,
+        )  # fmt: skip
+        result[RT_TICKS] = t + 1
+        if code == -2 or (code >= 0 and safety_stop):
+            result[RT_AXIS] = code
+            return
+        if i + 1 >= max_ticks:
+            return

@@ -43,8 +43,9 @@ LIBRARY: Path | None = _library()
 """The ``libmujoco`` the kernels call (the one inside the ``mujoco`` package), or None."""
 
 AVAILABLE = False
-"""Whether compiled kernels can call MuJoCo (its library was found and loaded)."""
-if LIBRARY is not None:
+"""Whether compiled kernels can call MuJoCo: its library was found and loaded, and the bindings give the
+addresses of their structs (``MjModel._address``/``MjData._address``, the one private attribute used)."""
+if LIBRARY is not None and hasattr(mujoco.MjModel, "_address") and hasattr(mujoco.MjData, "_address"):
     try:
         llvm.load_library_permanently(str(LIBRARY))
         AVAILABLE = True
@@ -100,3 +101,142 @@ def mj_object_velocity(typingctx, model, data, objtype, objid, res, local):
     if not (isinstance(res, types.Array) and res.dtype == types.float64 and res.layout == "C"):
         raise TypeError("mj_object_velocity: res must be a C-contiguous float64 array")
     return types.void(types.intp, types.intp, types.intp, types.intp, res, types.intp), codegen
+
+
+# -- reading mjData in compiled code ---------------------------------------------------------------------
+_SCALARS = {
+    "int": (4, 4), "mjtSize": (8, 8), "size_t": (8, 8), "uintptr_t": (8, 8), "mjtBool": (1, 1),
+    "mjtByte": (1, 1), "mjtNum": (8, 8), "uint64_t": (8, 8), "float": (4, 4), "double": (8, 8),
+}  # fmt: skip
+
+
+def _size_align(type_name: str) -> tuple[int, int]:
+    """Size and alignment of a C type as :mod:`mujoco.introspect` spells it (x86-64 / AArch64 ABI)."""
+    from mujoco.introspect import structs
+
+    t = type_name.strip()
+    if t.endswith("*"):
+        return 8, 8
+    if t.endswith("]"):
+        inner, count = t[: t.rindex("[")], int(t[t.rindex("[") + 1 : -1])
+        size, align = _size_align(inner)
+        return size * count, align
+    if t in _SCALARS:
+        return _SCALARS[t]
+    if t in structs.STRUCTS:
+        _, size, align = struct_layout(t)
+        return size, align
+    raise KeyError(f"no size known for the C type {t!r}")
+
+
+def struct_layout(name: str) -> tuple[dict[str, int], int, int]:
+    """Field offsets, size and alignment of the MuJoCo struct ``name`` (e.g. ``"mjData"``), from the field
+    list the bindings ship (:mod:`mujoco.introspect`) and the C rules (each field at the next multiple of its
+    alignment, the size a multiple of the largest)."""
+    from mujoco.introspect import structs
+
+    offset, align, fields = 0, 1, {}
+    for field in structs.STRUCTS[name].fields:
+        size, a = _size_align(str(field.type))
+        offset = (offset + a - 1) // a * a
+        fields[field.name] = offset
+        offset += size
+        align = max(align, a)
+    return fields, (offset + align - 1) // align * align, align
+
+
+@intrinsic
+def load_f64(typingctx, address):
+    """The float64 at ``address`` (an integer)."""
+
+    def codegen(context, builder, signature, args):
+        return builder.load(builder.inttoptr(args[0], _DOUBLE_PTR))
+
+    return types.float64(types.intp), codegen
+
+
+@intrinsic
+def load_i32(typingctx, address):
+    """The int32 at ``address``, as an int64."""
+
+    def codegen(context, builder, signature, args):
+        return builder.sext(builder.load(builder.inttoptr(args[0], _INT.as_pointer())), ir.IntType(64))
+
+    return types.int64(types.intp), codegen
+
+
+@intrinsic
+def load_i64(typingctx, address):
+    """The int64 (a pointer) at ``address``."""
+
+    def codegen(context, builder, signature, args):
+        return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
+
+    return types.int64(types.intp), codegen
+
+
+# offsets in DATA_LAYOUT
+DL_NCON = 0
+DL_NL = 1
+DL_NEFC = 2
+DL_CONTACT = 3  # mjContact *
+DL_EFC_FORCE = 4  # mjtNum *
+DL_EFC_TYPE = 5  # int *
+DL_EFC_ID = 6  # int *
+DL_CONTACT_SIZE = 7  # sizeof(mjContact)
+DL_CONTACT_FRAME = 8  # offset of mjContact.frame (mjtNum[9])
+DL_CONTACT_EFC_ADDRESS = 9  # offset of mjContact.efc_address (int)
+DL_SIZE = 10
+
+_DATA_FIELDS = {DL_NCON: "ncon", DL_NL: "nl", DL_NEFC: "nefc", DL_CONTACT: "contact", DL_EFC_FORCE: "efc_force",
+                DL_EFC_TYPE: "efc_type", DL_EFC_ID: "efc_id"}  # fmt: skip
+
+
+def _data_layout():
+    """The offsets compiled code reads ``mjData`` and ``mjContact`` with (``DL_*``), or None when they cannot
+    be derived or fail the check against the bindings on a scene with contacts and joint limits."""
+    import ctypes
+
+    import numpy as np
+
+    try:
+        fields, _, _ = struct_layout("mjData")
+        contact, contact_size, _ = struct_layout("mjContact")
+        layout = np.zeros(DL_SIZE, dtype=np.int64)
+        for key, name in _DATA_FIELDS.items():
+            layout[key] = fields[name]
+        layout[DL_CONTACT_SIZE] = contact_size
+        layout[DL_CONTACT_FRAME] = contact["frame"]
+        layout[DL_CONTACT_EFC_ADDRESS] = contact["efc_address"]
+        m = mujoco.MjModel.from_xml_string(
+            '<mujoco><worldbody><geom type="plane" size="1 1 .1"/><body pos="0 0 .04"><joint type="slide"'
+            ' axis="1 0 0" range="-.001 .001" limited="true"/><joint type="slide" axis="0 0 1"/>'
+            '<geom type="box" size=".1 .1 .05"/></body></worldbody></mujoco>'
+        )
+        d = mujoco.MjData(m)
+        d.qvel[0] = 1.0
+        for _ in range(5):
+            mujoco.mj_step(m, d)
+        base = d._address
+
+        def read(key: int, ctype: type) -> int:
+            return ctype.from_address(base + int(layout[key])).value
+
+        ok = d.ncon > 1 and d.nl > 0 and d.nefc > 0
+        ok = ok and read(DL_NCON, ctypes.c_int) == d.ncon and read(DL_NL, ctypes.c_int) == d.nl
+        ok = ok and read(DL_NEFC, ctypes.c_int) == d.nefc
+        ok = ok and read(DL_CONTACT, ctypes.c_uint64) == d.contact.dist.ctypes.data
+        for key, name in ((DL_EFC_FORCE, "efc_force"), (DL_EFC_TYPE, "efc_type"), (DL_EFC_ID, "efc_id")):
+            ok = ok and read(key, ctypes.c_uint64) == getattr(d, name).ctypes.data
+        ok = ok and d.contact.frame.strides[0] == contact_size
+        ok = ok and d.contact.frame.ctypes.data - d.contact.dist.ctypes.data == layout[DL_CONTACT_FRAME]
+        ok = ok and d.contact.efc_address.ctypes.data - d.contact.dist.ctypes.data == layout[DL_CONTACT_EFC_ADDRESS]
+    except (KeyError, AttributeError, ValueError, TypeError):  # pragma: no cover - another bindings version
+        return None
+    return layout if ok else None
+
+
+DATA_LAYOUT = _data_layout() if AVAILABLE else None
+"""Where compiled code finds ``ncon``, ``nl``, ``nefc``, the contacts and the constraint forces in an
+``mjData`` (``DL_*`` offsets, checked against the bindings at import), or None: then the environment reads
+them through the bindings every tick."""

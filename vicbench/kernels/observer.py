@@ -47,7 +47,7 @@ def momentum(m: np.ndarray, qd: np.ndarray, p: np.ndarray) -> None:
 def observer_update(
     m: np.ndarray,
     g: np.ndarray,
-    cor: np.ndarray,
+    ct_qd: np.ndarray,
     j_world: np.ndarray,
     rot_joint: np.ndarray,
     pos_joint: np.ndarray,
@@ -70,10 +70,7 @@ def observer_update(
     p = np.empty(7)
     momentum(m, qd, p)
     for i in range(7):
-        beta = 0.0
-        for c in range(10):
-            beta += cor[c, 3 + i] * qd[c]
-        beta -= g[3 + i]
+        beta = ct_qd[3 + i] - g[3 + i]
         integral = state[S_INTEGRAL + i] + (tau[i] + beta + state[S_RESIDUAL + i]) * dt
         state[S_INTEGRAL + i] = integral
     for i in range(7):

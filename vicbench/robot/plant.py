@@ -169,6 +169,14 @@ class MocaPlant:
         """Height of the table's top surface, m."""
         return float(self.data.site_xpos[self._table_surface][2])
 
+    def pad_limit_joints(self) -> np.ndarray:
+        """The ids of the pad layer's joints whose limits :meth:`pad_limit` watches."""
+        return self._pad_joints.copy()
+
+    def table_surface_site(self) -> int:
+        """The id of the table surface's site (its z is the table height)."""
+        return int(self._table_surface)
+
     def table_surface_position(self) -> np.ndarray:
         """A live view (3,) of the table surface site's world position (changes in place with every step)."""
         return self.data.site_xpos[self._table_surface]
