@@ -28,7 +28,6 @@ import numpy as np
 
 import vicbench
 from vicbench.policies import make_policy
-from vicbench.policies.whole_episode import rollout
 
 HUMAN = ("5_human_stop_stroke", "6_human_stop_free")
 
@@ -62,18 +61,20 @@ def main() -> None:
     ncon: list[int] = []
     constraint: list[float] = []
     buf = np.zeros(6)
-    step = plant.step
-
-    def step_and_read() -> None:
-        step()
+    if env.unwrapped.params.decision_every != 1:
+        raise RuntimeError("foam_gap_ticks: one tick per step, so that each physics step can be read")
+    policy = make_policy(a.policy, env, **({"solver": "exact"} if a.policy == "OS" else {}))
+    obs, _ = env.reset(seed=a.seed)
+    policy.reset(seed=a.seed)
+    done = False
+    while not done:  # after each step (one physics step): the layer's velocity, the contacts, its constraint force
+        obs, _, term, trunc, _ = env.step(policy.act(obs))
         mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, skin, buf, 0)
         vz.append(float(buf[5]))
         ncon.append(int(data.ncon))
         constraint.append(float(data.qfrc_constraint[slide]))
-
-    plant.step = step_and_read
-    policy = make_policy(a.policy, env, **({"solver": "exact"} if a.policy == "OS" else {}))
-    rec = rollout(env, policy, a.seed)
+        done = term or trunc
+    rec = env.unwrapped.episode_record()
     env.close()
     v = np.asarray(vz)
     n = np.asarray(ncon)

@@ -162,17 +162,13 @@ def run_one(job: tuple[Case, str, int]) -> dict[str, Any]:
     policy.reset(seed=seed)
     plant = env.unwrapped.loop.plant
     law = plant.foam.law
-    compression: list[float] = []
-    plant_step = plant.step
-
-    def step_and_log() -> None:  # the pad's compression each tick (the law's d)
-        plant_step()
-        compression.append(plant.foam.compression)
-
-    plant.step = step_and_log
+    compression: list[float] = []  # the pad's compression each tick (the law's d)
+    if env.unwrapped.params.decision_every != 1:
+        raise RuntimeError("impact_study: one tick per step, so that each step's compression can be read")
     done = False
     while not done:
         obs, _, term, trunc, _ = env.step(policy.act(obs))
+        compression.append(plant.foam.compression)  # of the step just taken (set between mj_step1 and 2)
         done = term or trunc
     rec = env.unwrapped.episode_record()
     lam = cartesian_inertia_z(env)

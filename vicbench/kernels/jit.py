@@ -98,9 +98,10 @@ def kernel(fn: F) -> F:
             numba.config.CACHE_DIR = saved
 
 
-COMPILE_SECONDS = 60
-"""What compiling the environment's kernels costs on a 2-core machine (measured by experiments/bench_env.py's
-``first_step_cold_s``, rounded up), for the message a cold cache prints."""
+COMPILE_SECONDS = 30
+"""What compiling the environment's kernels costs on a 2-core machine, for the message a cold cache prints:
+experiments/bench_env.py's ``first_step_cold_s`` (22-25 s on an idle 2-core AMD EPYC, docs/performance.md),
+rounded up."""
 
 _announced = False
 
