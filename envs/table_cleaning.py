@@ -58,7 +58,9 @@ _NOISE_CHUNK = 1024
 
 
 ENV_KERNELS = (
-    *(f"env_tick.{name}" for name in ("run_ticks", "control_step", "observe", "observation", "start_decision")),
+    *(f"env_tick.{name}" for name in ("observe", "observation", "start_decision")),
+    *(("env_tick.control_step",) if mujoco_api.AVAILABLE else ("env_tick.control",)),
+    *(("env_tick.run_ticks",) if mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None else ()),
     "observer.momentum",
     "rigid_body.rigid_body_terms",
 )
@@ -344,8 +346,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             self._ref_mean, self._rec, self._rec_i, self._phase_of_tick,
         )  # fmt: skip
         self._q, self._qd = q, qd
-        self._foam_state = self.loop.plant.foam.state
-        plant = self.loop.plant
+        self._foam_state = plant.foam.state
         layout = mujoco_api.DATA_LAYOUT
         # Undisturbed ticks run in one compiled call (run_ticks) when compiled code can read MuJoCo's data.
         self._run_args = None
@@ -390,102 +391,104 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def run_ticks(self, decision: Decision, n: int) -> None:
         """Up to ``n`` 1 kHz ticks of ``decision``; stops early at a safety stop or the episode's end.
 
-        Each tick: disturbances (only where the schedule changes or one acts), the tank and the controller
-        then the physics step (one compiled call), Pinocchio's model terms at the state reached (for the
-        observer and the next tick), then the contact force, the observer, the record row, the reward sums and
-        the safety check (one compiled call). The loop holds its invariants in locals: it is the per-tick cost.
+        Each tick: disturbances (only where the schedule changes or one acts), the tank and the controller,
+        the physics step, the model terms at the state reached (for the observer and the next tick), the
+        contact force, the observer, the record row, the reward sums and the safety check. The ticks up to the
+        next change of the disturbance schedule, while none acts and no mode blend runs, go through one
+        compiled call (:meth:`_run_compiled`); the others one by one (:meth:`_tick_python`), the same bits.
         """
-        k = decision.k
+        schedule, ctrl, d = self.schedule, self.loop.controller, self.loop.plant.data
+        left = n
+        while left > 0 and not self._stopped and self._tick < self._max_ticks:
+            i = self._tick
+            if (
+                self._run_args is not None
+                and not schedule.active
+                and i < schedule.next_change
+                and not ctrl.blending
+                and d.time == self._evaluated_at
+            ):
+                left -= self._run_compiled(decision.k, min(left, schedule.next_change - i))
+            else:
+                self._tick_python(decision.k)
+                left -= 1
+
+    def _run_compiled(self, k: np.ndarray, batch: int) -> int:
+        """Up to ``batch`` undisturbed ticks in one call of :func:`~vicbench.kernels.env_tick.run_ticks`; the
+        ticks run."""
+        ctrl, result, i = self.loop.controller, self._run_result, self._tick
+        row = -1
+        if self.params.torque_noise > 0.0:
+            if self._noise_left == 0:
+                self._refill_noise()
+            batch = min(batch, self._noise_left)
+            row = _NOISE_CHUNK - self._noise_left
+        tick.run_ticks(*self._run_args, self._noise, row, k, i, batch, self._n_ref, self._max_ticks, result)
+        ran = int(result[tick.RT_TICKS])
+        self._tick = i + ran
+        if row >= 0:
+            self._noise_left -= ran
+        ctrl.saturation_count += int(result[tick.RT_SATURATED])
+        ctrl.views.invalidate()  # the loop rewrote the views in place: their cache key is stale
+        self._evaluated_at = self.loop.plant.data.time
+        if result[tick.RT_STATUS]:
+            ctrl.raise_failure(int(result[tick.RT_STATUS]))
+        axis = int(result[tick.RT_AXIS])
+        if axis == -2:
+            raise np.linalg.LinAlgError("momentum observer: arm Jacobian is singular")
+        if axis >= 0:  # a safety stop (run_ticks stops there only when the monitor is on)
+            self._safety_stop(self._tick - 1, axis)
+        return ran
+
+    def _tick_python(self, k: np.ndarray) -> None:
+        """One tick from Python: the disturbances' commands, then the compiled pieces of the tick."""
         p = self.params
         plant = self.loop.plant
         ctrl = self.loop.controller
         views = ctrl.views
         d = plant.data
         schedule = self.schedule
-        n_ref, max_ticks, dt = self._n_ref, self._max_ticks, p.dt
-        control_step, control_step_args = tick.control_step, self._control_step_args
-        observe, observe_args = tick.observe, self._observe_args
-        out, q, qd, f_true, foam_state = self._out, self._q, self._qd, self._f_true, self._foam_state
-        table_site = plant.table_surface_position()
-        table_height, table_offset = p.scene.table_height, self._table_offset
-        noisy, safety_stop, pad_limit = p.torque_noise > 0.0, p.safety_stop, plant.pad_limit
-        run_args, result = self._run_args, self._run_result
-        left = n
-        while left > 0:
-            i = self._tick
-            if (
-                run_args is not None
-                and not schedule.active
-                and i < schedule.next_change
-                and not ctrl.blending
-                and d.time == self._evaluated_at
-            ):
-                # The undisturbed ticks up to the next schedule change in one compiled call: the same ticks.
-                batch = min(left, schedule.next_change - i)
-                row = -1
-                if noisy:
-                    if self._noise_left == 0:
-                        self._refill_noise()
-                    batch = min(batch, self._noise_left)
-                    row = _NOISE_CHUNK - self._noise_left
-                tick.run_ticks(*run_args, self._noise, row, k, i, batch, n_ref, max_ticks, result)
-                ran = int(result[tick.RT_TICKS])
-                self._tick = i + ran
-                if noisy:
-                    self._noise_left -= ran
-                ctrl.saturation_count += int(result[tick.RT_SATURATED])
-                self._evaluated_at = d.time
-                if result[tick.RT_STATUS]:
-                    ctrl.raise_failure(int(result[tick.RT_STATUS]))
-                axis = int(result[tick.RT_AXIS])
-                if axis == -2:
-                    raise np.linalg.LinAlgError("momentum observer: arm Jacobian is singular")
-                if axis >= 0:  # a safety stop (run_ticks stops there only when the monitor is on)
-                    self._stopped = True
-                    self._stop_time = (self._tick - 1) * dt + dt
-                    self._stop_reason = f"force_limit_{'xyz'[axis]}"
-                    break
-                if self._tick >= max_ticks:
-                    break
-                left -= ran
-                continue
-            left -= 1
-            j = i if i < n_ref else n_ref - 1
-            if i >= schedule.next_change and not schedule.update(i):
-                self._undisturbed()  # back to the undisturbed commands
-            active = self._disturb(i * dt) if schedule.active else -1
-            ctrl.advance_blend()
-            if d.time != self._evaluated_at:  # the state moved since the last evaluation (e.g. a user's own tick)
-                views.evaluate(q, qd)
-            if control_step_args is not None:
-                status = control_step(*control_step_args, k, j)  # the tank, the controller, the physics step
-                if status:
-                    ctrl.raise_failure(status)
-            else:  # pragma: no cover - compiled code cannot call this MuJoCo build
-                status = tick.control(*self._control_args, k, j)
-                if status:
-                    ctrl.raise_failure(status)
-                plant.step()
-            if out[imp.O_ANY_SATURATED] != 0.0:
-                ctrl.saturation_count += 1
-            views.evaluate_new_state(q, qd)  # M, C, g, J at the state reached, for observer and next tick
-            self._evaluated_at = d.time
-            noise = self._next_noise() if noisy else self._no_noise  # joint torque sensors
-            contacts = d.contact  # the contact force that acted during this step (oracle: plant.contact_force())
-            axis = observe(
-                *observe_args, noise, j, i, d.efc_force, contacts.efc_address, contacts.frame, d.ncon, f_true,
-                foam_state, pad_limit(), active, table_site[2] - table_height - table_offset,
-            )  # fmt: skip
-            self._tick = i + 1
-            if axis >= 0 and safety_stop:
-                self._stopped = True
-                self._stop_time = i * dt + dt
-                self._stop_reason = f"force_limit_{'xyz'[axis]}"
-                break
-            if axis == -2:
-                raise np.linalg.LinAlgError("momentum observer: arm Jacobian is singular")
-            if i + 1 >= max_ticks:
-                break
+        i = self._tick
+        j = i if i < self._n_ref else self._n_ref - 1
+        if i >= schedule.next_change and not schedule.update(i):
+            self._undisturbed()  # back to the undisturbed commands
+        active = self._disturb(i * p.dt) if schedule.active else -1
+        ctrl.advance_blend()
+        q, qd = self._q, self._qd
+        if d.time != self._evaluated_at:  # the state moved since the last evaluation (e.g. a user's own tick)
+            views.evaluate(q, qd)
+        if self._control_step_args is not None:
+            status = tick.control_step(*self._control_step_args, k, j)  # the tank, the controller, the physics
+            if status:
+                ctrl.raise_failure(status)
+        else:  # pragma: no cover - compiled code cannot call this MuJoCo build
+            status = tick.control(*self._control_args, k, j)
+            if status:
+                ctrl.raise_failure(status)
+            plant.step()
+        if self._out[imp.O_ANY_SATURATED] != 0.0:
+            ctrl.saturation_count += 1
+        views.evaluate_new_state(q, qd)  # the model terms at the state reached, for observer and next tick
+        self._evaluated_at = d.time
+        noise = self._next_noise() if p.torque_noise > 0.0 else self._no_noise  # joint torque sensors
+        contacts = d.contact  # the contact force that acted during this step (oracle: plant.contact_force())
+        table_lift = plant.table_surface_position()[2] - p.scene.table_height - self._table_offset
+        axis = tick.observe(
+            *self._observe_args, noise, j, i, d.efc_force, contacts.efc_address, contacts.frame, d.ncon,
+            self._f_true, self._foam_state, plant.pad_limit(), active, table_lift,
+        )  # fmt: skip
+        self._tick = i + 1
+        if axis >= 0 and p.safety_stop:
+            self._safety_stop(i, axis)
+        elif axis == -2:
+            raise np.linalg.LinAlgError("momentum observer: arm Jacobian is singular")
+
+    def _safety_stop(self, i: int, axis: int) -> None:
+        """The safety monitor stopped the episode at tick ``i`` (the signal above F_max along ``axis``)."""
+        dt = self.params.dt
+        self._stopped = True
+        self._stop_time = i * dt + dt
+        self._stop_reason = f"force_limit_{'xyz'[axis]}"
 
     def _refill_noise(self) -> None:
         self._noise = self._noise_rng.normal(0.0, self.params.torque_noise, (_NOISE_CHUNK, 7))

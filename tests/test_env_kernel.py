@@ -174,7 +174,8 @@ def test_record_matrices_hold_exactly_the_declared_fields():
 
 
 def test_the_contact_force_kernel_is_the_plants_numpy_readout_bit_for_bit():
-    """On random contact sets (1-8 contacts, any efc addresses, forces over 6 decades) and along an episode."""
+    """On random contact sets (1-8 contacts, any efc addresses, some excluded (-1), forces over 6 decades) and
+    along an episode."""
     from vicbench.kernels.env_tick import contact_force
 
     rng = np.random.default_rng(0)
@@ -184,8 +185,12 @@ def test_the_contact_force_kernel_is_the_plants_numpy_readout_bit_for_bit():
         n = int(rng.integers(1, 9))
         efc = rng.normal(size=60) * 10 ** rng.uniform(-3, 3, 60)
         address = rng.choice(np.arange(0, 57, 3), n, replace=False).astype(np.int32)
+        address[rng.uniform(size=n) < 0.2] = -1  # contacts beyond the margin: in the list, not constrained
         frame = rng.normal(size=(n, 9))
-        oracle = -(efc[address[:, None] + three][:, :, None] * frame.reshape(n, 3, 3)).sum(axis=(0, 1))
+        kept = address >= 0
+        oracle = -(efc[address[kept, None] + three][:, :, None] * frame[kept].reshape(-1, 3, 3)).sum(axis=(0, 1))
+        if not kept.any():
+            oracle = np.zeros(3)
         contact_force(efc, address, frame, n, out)
         assert out.tobytes() == oracle.tobytes()
     contact_force(efc, address, frame, 0, out)
@@ -209,7 +214,11 @@ def test_the_compiled_tick_loop_is_the_per_tick_path_bit_for_bit(policy, every):
     acts one by one through Python. A lift of 0 m changes no command, so the episode with it (its window on
     the per-tick path) must equal the one without (all on the compiled loop), every tick, bit for bit."""
     from vicbench.envs.disturbances import TableLift
+    from vicbench.episode_record import RECORD_FIELDS
+    from vicbench.kernels import mujoco_api
     from vicbench.policies import make_policy
+
+    assert mujoco_api.DATA_LAYOUT is not None, "the compiled loop is not available here: nothing to compare"
 
     def episode(disturbances):
         env = _env(disturbances=disturbances, max_episode_seconds=4.0, decision_every=every)
@@ -227,5 +236,33 @@ def test_the_compiled_tick_loop_is_the_per_tick_path_bit_for_bit(policy, every):
     (r_fast, fast), (r_mixed, mixed) = episode([]), episode([lift])
     assert (mixed.disturbance >= 0).sum() > 500 and (mixed.disturbance < 0).sum() > 500  # both paths ran
     assert np.array_equal(r_fast, r_mixed)
-    for name in ("pos", "vel", "force_true", "force_est", "stiffness", "tank_energy", "foam_force", "pad_limit"):
-        assert np.array_equal(getattr(fast, name), getattr(mixed, name)), name
+    for field in RECORD_FIELDS:
+        if field.name not in ("disturbance", "human_force"):  # the lift is in the schedule (its force is -0.0)
+            assert np.array_equal(getattr(fast, field.name), getattr(mixed, field.name)), field.name
+
+
+def test_a_safety_stop_inside_the_compiled_loop_is_the_per_tick_paths():
+    """HS against F_max,z = 25 N stops at its first press: on the compiled loop (no disturbance) and on the
+    per-tick path (a 0 m lift over the whole task), at the same tick, for the same reason, with the same record
+    (the noisy sensors on, so the noise rows line up too)."""
+    from vicbench.envs.disturbances import TableLift
+    from vicbench.policies import make_policy
+
+    def episode(disturbances):
+        params = {"qp": {"F_max": [40.0, 40.0, 25.0]}, "torque_noise": 0.05}
+        env = _env(disturbances=disturbances, params=params, decision_every=7)
+        policy = make_policy("HS", env.unwrapped)
+        obs, _ = env.reset(seed=4)
+        done = False
+        while not done:
+            obs, _, term, trunc, info = env.step(policy.act(obs))
+            done = term or trunc
+        return env.unwrapped.episode_record(), info
+
+    lift = TableLift(name="nothing", at=0.0, amplitude=0.0, speed=0.1, hold=60.0)
+    (fast, info_fast), (slow, info_slow) = episode([]), episode([lift])
+    assert fast.safety_stop and fast.stop_reason == "force_limit_z" and (slow.disturbance >= 0).all()
+    assert (fast.stop_time, fast.stop_reason, fast.steps) == (slow.stop_time, slow.stop_reason, slow.steps)
+    assert info_fast["ticks"] == info_slow["ticks"]
+    for name in ("force_true", "force_est", "pos", "tank_energy"):
+        assert np.array_equal(getattr(fast, name), getattr(slow, name)), name

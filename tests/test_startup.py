@@ -190,14 +190,20 @@ def test_vicbench_run_compiles_the_kernels_once_up_front_and_says_why(monkeypatc
     assert capsys.readouterr().err == ""
 
 
-@pytest.mark.skipif(jit.CACHE_DIR is None, reason="no writable kernel cache")
-def test_the_kernels_the_env_announces_are_the_ones_an_episode_compiles() -> None:
-    from vicbench.envs.table_cleaning import ENV_KERNELS
-
-    env = gym.make(vicbench.ENV_IDS["nominal"], max_episode_seconds=0.01)
-    env.reset(seed=0)
-    env.step(env.action_space.low)
-    assert jit.cached(*ENV_KERNELS), [n for n in ENV_KERNELS if not jit.cached(n)]
+def test_the_warm_up_compiles_every_kernel_the_env_announces(tmp_path) -> None:
+    """In a fresh process with an empty kernel cache, ``vicbench run``'s warm-up (an undisturbed tick, on the
+    compiled loop, and a disturbed one, on the per-tick path) leaves every kernel of ENV_KERNELS cached."""
+    code = (
+        "from vicbench import cli\n"
+        "from vicbench.kernels import jit\n"
+        "from vicbench.envs.table_cleaning import ENV_KERNELS\n"
+        "cli._warm_kernels()\n"
+        "print([n for n in ENV_KERNELS if not jit.cached(n)])\n"
+    )
+    env = {"PYTHONPATH": str(ROOT), "PATH": "", "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
+    assert "kernels compiled in" in out.stderr
+    assert out.stdout.strip() == "[]", out.stdout
 
 
 def test_gmr_is_the_function_whatever_was_imported_first() -> None:

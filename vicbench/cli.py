@@ -275,7 +275,7 @@ def _warm_kernels() -> None:
 
     t0 = time.perf_counter()
     # An undisturbed tick (the compiled loop) and a disturbed one (the per-tick path) compile every kernel.
-    for disturbances in ([], [HumanStop(phase=0, delay=0.0, duration=0.01)]):
+    for disturbances in ([], [HumanStop(at=0.0, duration=0.01)]):
         env = gym.make(ENV_IDS["nominal"], max_episode_seconds=0.002, disturbances=disturbances)
         env.reset(seed=0)  # the first prints "compiling kernels, once per install"
         env.step(env.action_space.low)

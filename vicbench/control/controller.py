@@ -2,9 +2,10 @@
 
 One :meth:`WholeBodyImpedanceController.compute` call is one 1 kHz tick:
 
-1. Model terms from Pinocchio at (q, qd): M, C qd + g, g, the joint placements
-   and Jacobians (one ``computeAllTerms``, shared with the momentum observer
-   through :class:`~vicbench.control.model_views.ModelViews`).
+1. Model terms at (q, qd): M, C qd + g, g, the joint placements and Jacobians
+   (one compiled rigid-body pass on the Pinocchio model, Pinocchio its oracle,
+   shared with the momentum observer through
+   :class:`~vicbench.control.model_views.ModelViews`).
 2. The controller's whole-body inertia is eq. (1)'s block diagonal
    ``M = diag(M_v, M_a(q_a))``: virtual mass on the base, the real arm.
 3. Impedance wrench (eq. 5 with the signs of docs/design.md sec. 1): ``F = -K e - D xd`` with

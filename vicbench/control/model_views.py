@@ -3,7 +3,7 @@
 :func:`vicbench.kernels.rigid_body.rigid_body_terms` fills M, ``C qd + g``, g, the world-frame joint
 Jacobians, the TCP parent joint's placement and ``C^T qd`` (what the momentum observer needs of the Coriolis
 matrix) from the Pinocchio model's joints and inertias, in one pass; Pinocchio's ``computeAllTerms`` and
-``computeCoriolisMatrix`` are its oracle (``tests/test_rigid_body.py``: equal to 1e-13). The arrays are
+``computeCoriolisMatrix`` are its oracle (``tests/test_rigid_body.py``: equal to 1e-12). The arrays are
 the same objects for the views' lifetime and change in place, so the kernels read them with no copy, and a
 compiled loop can evaluate the next state itself (:meth:`kernel_args`). The TCP pose and Jacobian are
 derived inside the kernels (:mod:`vicbench.kernels.kinematics`).

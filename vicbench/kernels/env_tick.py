@@ -2,9 +2,12 @@
 
 One environment tick is ``control`` (tank update with the state the policy
 observed, then the impedance tick, commands written into MuJoCo), the
-physics step and Pinocchio's evaluation at the new state (Python), then
-``observe`` (momentum observer, TCP state after the step, the record row,
-the reward sums and the safety check). The environment's running state is one
+physics step (:mod:`vicbench.kernels.plant`) and the model terms at the new
+state (:mod:`vicbench.kernels.rigid_body`), then ``observe`` (contact force,
+momentum observer, TCP state after the step, the record row, the reward sums
+and the safety check). :func:`run_ticks` runs a decision's undisturbed ticks
+in one call; a tick where a disturbance acts runs :func:`control_step`, the
+model terms and :func:`observe` from Python (the same bits). The environment's running state is one
 flat array (``E_*``), its constants another (``EP_*``); the episode record is
 a float matrix (``R_*`` columns) and an integer matrix (``RI_*`` columns),
 preallocated for the whole episode. ``tests/test_env_kernel.py`` holds an
@@ -410,17 +413,22 @@ def contact_force(efc_force: np.ndarray, efc_address: np.ndarray, frame: np.ndar
     """``out`` = the total force (3,) the table exerts on the sponge from MuJoCo's ``n`` contacts, world frame.
 
     Contact ``i``'s force in its frame is ``efc_force[efc_address[i] : +3]`` (elliptic cones: normal, two
-    tangents), its frame's rows ``frame[i]`` (9,); the force on the end-effector is minus their sum. The sum
-    runs in the order of :meth:`vicbench.robot.plant.MocaPlant.contact_force` (NumPy, its oracle), bit for bit.
+    tangents), its frame's rows ``frame[i]`` (9,); the force on the end-effector is minus their sum. A contact
+    MuJoCo excluded from the constraints (``efc_address`` -1: beyond its margin) carries none. The sum runs in
+    the order of :meth:`vicbench.robot.plant.MocaPlant.contact_force` (NumPy, its oracle), bit for bit.
     """
     for c in range(3):
         acc = 0.0
+        first = True
         for i in range(n):
             a = efc_address[i]
+            if a < 0:
+                continue
             for j in range(3):
                 v = efc_force[a + j] * frame[i, 3 * j + c]
-                acc = v if i == 0 and j == 0 else acc + v
-        out[c] = -acc if n > 0 else 0.0
+                acc = v if first else acc + v
+                first = False
+        out[c] = 0.0 if first else -acc
 
 
 @kernel
@@ -453,13 +461,17 @@ def contact_force_in_data(data: int, layout: np.ndarray, out: np.ndarray) -> int
     address = layout[api.DL_CONTACT_EFC_ADDRESS]
     for c in range(3):
         acc = 0.0
+        first = True
         for i in range(n):
             contact = contacts + i * size
             a = api.load_i32(contact + address)
+            if a < 0:  # excluded from the constraints: no force
+                continue
             for j in range(3):
                 v = api.load_f64(efc_force + 8 * (a + j)) * api.load_f64(contact + frame + 8 * (3 * j + c))
-                acc = v if i == 0 and j == 0 else acc + v
-        out[c] = -acc if n > 0 else 0.0
+                acc = v if first else acc + v
+                first = False
+        out[c] = 0.0 if first else -acc
     return n
 
 

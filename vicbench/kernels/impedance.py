@@ -5,7 +5,7 @@ Oracle: :class:`vicbench.control.numpy_impedance.NumpyImpedanceController`
 :mod:`vicbench.control.whole_body` in turn checks that). Same algebra, same
 order, same inputs:
 
-* TCP pose and Jacobian from Pinocchio's joint results (:mod:`vicbench.kernels.kinematics`);
+* TCP pose and Jacobian from the joint-level model terms (:mod:`vicbench.kernels.kinematics`);
 * ``X_a = M_a^-1 J_a^T``, ``G_b = J_b M_v^-1 J_b^T``, ``G_a = J_a X_a``, ``Lambda^-1 = G_b + G_a``,
   ``Lambda_W^-1 = G_b / h_b^2 + G_a / h_a^2`` (H uniform per block);
 * ``F = -K e - D xd`` with ``e = [x - x_d; log(R R_d^T)]`` and D by double diagonalisation;
@@ -89,7 +89,7 @@ def impedance_tick(
 ) -> int:
     """One control tick; fills ``out``, advances ``base_vel`` and writes ``ctrl[act]`` (arm then base) if given.
 
-    ``m``, ``nle``, ``g``, ``j_world``, ``rot_joint``, ``pos_joint``: Pinocchio's M, C qd + g, g, joint
+    ``m``, ``nle``, ``g``, ``j_world``, ``rot_joint``, ``pos_joint``: the model's M, C qd + g, g, joint
     Jacobians (world) and the TCP parent joint's pose at (q, qd); ``q``, ``qd``: the first 10 entries are
     read. Returns a status code (``OK`` or the failure).
     """

@@ -1,7 +1,7 @@
-"""TCP pose and world-aligned Jacobian from Pinocchio's joint-level results, compiled.
+"""TCP pose and world-aligned Jacobian from the joint-level model terms, compiled.
 
-After ``computeAllTerms``, Pinocchio's ``data.oMi[parent]`` holds the pose of
-the TCP frame's parent joint and ``data.J`` the joint Jacobians in the world
+The model terms (:mod:`vicbench.kernels.rigid_body`, Pinocchio's ``data.oMi`` and ``data.J`` conventions)
+hold the pose of the TCP frame's parent joint and the joint Jacobians in the world
 frame (the linear rows give the velocity of the point at the world origin).
 The TCP frame sits at the fixed placement ``(R_f, p_f)`` on its parent, and
 every joint of the 10-DoF chain supports it, so

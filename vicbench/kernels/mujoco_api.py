@@ -9,8 +9,15 @@ returning to Python, on the ``MjModel``/``MjData`` the bindings own (their addre
 into the compiled code).
 
 :data:`AVAILABLE` is False when no such library is found next to the bindings (a build of ``mujoco`` that
-links it statically): the plant then steps through the bindings (:meth:`vicbench.robot.plant.MocaPlant.step`,
-this module's oracle, the same C functions called from Python).
+links it statically): the plant then steps through the bindings
+(:meth:`vicbench.robot.plant.MocaPlant.step_bindings`, this module's oracle, the same C functions called from
+Python).
+
+A MuJoCo *error* (``mju_error``: e.g. its stack allocator out of memory) raised inside a compiled call is not
+turned into ``mujoco.FatalError`` as the bindings do for their own calls: MuJoCo's default handler prints it and
+ends the process. Warnings (contact or constraint buffers full, a bad acceleration that resets the state) are
+unaffected; the scene's buffers are sized so that neither has been seen in the benchmark's episodes. A run
+of the benchmark loses that worker's episode (the runner reports it failed), not the run.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """One physics step of the plant, compiled: ``mj_step1``, the foam law, the Stribeck friction, ``mj_step2``.
 
-Oracle: :meth:`vicbench.robot.plant.MocaPlant.step` (the same C functions through the Python bindings, the
+Oracle: :meth:`vicbench.robot.plant.MocaPlant.step_bindings` (the same C functions through the Python bindings, the
 law through :class:`vicbench.robot.foam.FoamContact`, the friction law in Python); the two agree bit for bit
 (``tests/test_plant.py``). The plant's constants are one flat array (``PP_*``, from
-:meth:`vicbench.robot.plant.MocaPlant.kernel_args`), its running state another (``PS_*``).
+:meth:`vicbench.robot.plant.MocaPlant.kernel_step_args`), its running state another (``PS_*``).
 """
 
 from __future__ import annotations

@@ -9,8 +9,9 @@ only gives through the whole Coriolis matrix: ``C^T qd``, which the momentum obs
 world frame, ``H_i`` the momentum of the subtree it carries), computed here in O(n).
 
 The model is a chain or tree of 1-DoF joints (prismatic or revolute about a local axis), described by flat
-arrays built once from the Pinocchio model (:func:`model_arrays`). Spatial vectors are Pinocchio's:
-motion ``[v; w]`` (linear part at the world origin), force ``[f; n]`` (moment about the world origin).
+arrays built once from the Pinocchio model (:func:`vicbench.control.model_views.rigid_body_model`).
+Spatial vectors are Pinocchio's: motion ``[v; w]`` (linear part at the world origin), force ``[f; n]``
+(moment about the world origin).
 """
 
 from __future__ import annotations

@@ -86,6 +86,15 @@ class MocaPlant:
         self._step_args = self._kernel_step_args() if mujoco_api.AVAILABLE else None
         self.reset()
 
+    def __deepcopy__(self, memo: dict) -> MocaPlant:
+        raise TypeError(
+            "MocaPlant cannot be copied: its compiled step holds the addresses of its own MjModel/MjData; make a "
+            "new environment (gym.make) instead"
+        )
+
+    def __reduce_ex__(self, protocol: object) -> object:
+        raise TypeError("MocaPlant cannot be pickled: make a new environment in the other process (gym.make)")
+
     def kernel_step_args(self) -> tuple | None:
         """The arguments of :func:`vicbench.kernels.plant.physics_step`, the same objects for the plant's life
         (MuJoCo's arrays are views of memory allocated once per ``MjData``); None when compiled code cannot
@@ -201,8 +210,14 @@ class MocaPlant:
         if n == 0:
             return np.zeros(3)
         contacts = d.contact
-        f_local = d.efc_force[contacts.efc_address[:n, None] + self._three]  # (n, 3)
-        frames = contacts.frame[:n].reshape(n, 3, 3)  # rows: normal, tangent 1, tangent 2
+        address = contacts.efc_address[:n]
+        kept = address >= 0  # -1: excluded from the constraints (beyond the margin), no force
+        if not kept.all():
+            if not kept.any():
+                return np.zeros(3)
+            address = address[kept]
+        f_local = d.efc_force[address[:, None] + self._three]  # (n, 3)
+        frames = contacts.frame[:n][kept].reshape(-1, 3, 3)  # rows: normal, tangent 1, tangent 2
         return -(f_local[:, :, None] * frames).sum(axis=(0, 1))
 
     def pad_limit(self) -> bool:
