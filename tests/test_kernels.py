@@ -32,6 +32,12 @@ from vicbench.kernels.tank import tank_advance
 from vicbench.optimize import EnergyTank, ExactSolver, StiffnessQPParams, TankParams
 
 RTOL = 1e-12  # relative to the largest magnitude of the oracle's value (helpers.assert_close)
+CONTROLLER_RTOL = 1e-10
+"""For the compiled controller against its NumPy twin on random states: their model terms come from two
+codes (the compiled rigid-body pass, Pinocchio), equal to 1e-12 relative (tests/test_rigid_body.py), and the
+law solves with M_a and Lambda_W^-1, which amplifies that by their condition numbers (CI's hypothesis run
+found 1.1e-12 relative in the requested torque at one state): 1e-10 leaves two decades above the
+rounding, six below a physical torque error."""
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 seeds = st.integers(0, 2**32 - 1)
 
@@ -157,7 +163,8 @@ FIELDS = (
 @SETTINGS
 @given(seed=seeds, mode=st.sampled_from(list(MotionMode)), coriolis=st.booleans())
 def test_impedance_kernel_matches_its_numpy_twin(pairs, seed, mode, coriolis):
-    """Random (q, qd), target, stiffness, secondary-task rest pose and base velocity: every output to 1e-12."""
+    """Random (q, qd), target, stiffness, secondary-task rest pose and base velocity: every output to 1e-10
+    (:data:`CONTROLLER_RTOL`)."""
     loop, oracle = pairs[mode, coriolis]
     kern = loop.controller
     rng = np.random.default_rng(seed)
@@ -173,9 +180,9 @@ def test_impedance_kernel_matches_its_numpy_twin(pairs, seed, mode, coriolis):
     got = kern.compute(q, qd, x_d, rot_d, k)
     want = oracle.compute(q, qd, x_d, rot_d, k)
     for f in FIELDS:
-        assert_close(getattr(got, f), getattr(want, f), rtol=RTOL, atol=1e-300, what=f)
+        assert_close(getattr(got, f), getattr(want, f), rtol=CONTROLLER_RTOL, atol=1e-300, what=f)
     np.testing.assert_array_equal(got.saturated, want.saturated)
-    assert_close(kern.base.velocity, oracle.base.velocity, rtol=RTOL, what="base velocity state")
+    assert_close(kern.base.velocity, oracle.base.velocity, rtol=CONTROLLER_RTOL, what="base velocity state")
 
 
 def test_saturation_is_the_oracles():
