@@ -79,6 +79,14 @@ def stage_steps(run: Run, fraction: float, envs: int, n_steps: int) -> int:
     return max(unit, round(run.steps * fraction / unit) * unit)
 
 
+def trained_steps(out: Path) -> int:
+    """Decisions the run in ``out`` is checkpointed at (0: none yet)."""
+    state = out / "checkpoint" / "state.json"
+    if not state.is_file():
+        return 0
+    return int(json.loads(state.read_text(encoding="utf-8"))["steps"])
+
+
 def command(run: Run, steps: int, args: argparse.Namespace, envs: int) -> list[str]:
     """The ``vicbench train`` command of ``run`` at ``steps`` (everything but ``--steps`` fixed per run)."""
     eval_every = max(1, run.steps // 20)
@@ -133,6 +141,8 @@ def main() -> None:
         for run in runs:
             envs = args.envs
             steps = stage_steps(run, fraction, envs, args.n_steps)
+            if trained_steps(args.runs_dir / run.name) > steps:  # e.g. a run taken further alone (--only)
+                continue
             print(f"[{time.strftime('%H:%M:%S')}] {run.name}: to {steps} decisions", flush=True)
             done = subprocess.run(command(run, steps, args, envs), cwd=ROOT, env=env, check=False)
             if done.returncode != 0:
