@@ -49,12 +49,12 @@ class DecisionTerms(NamedTuple):
 
 def decision_terms(st: np.ndarray, k: np.ndarray, k_min: np.ndarray, inv_k_range: np.ndarray) -> DecisionTerms:
     """The terms of the decision whose ticks have run (``st``: the environment's running state, ``E_*``)."""
-    return DecisionTerms(
-        max(float(st[tick.E_TICKS]), 1.0),
-        float(st[tick.E_FORCE_SQ]),
-        float(st[tick.E_POS_SQ]),
-        float(np.dot(k - k_min, inv_k_range)),
-    )
+    ticks, force_sq, position_sq = st[tick.E_TICKS : tick.E_POS_SQ + 1].tolist()
+    d0, d1, d2 = (k - k_min).tolist()
+    w0, w1, w2 = inv_k_range.tolist()
+    # The dot product summed left to right in Python floats: the same bits as np.dot's three terms here, and
+    # independent of the BLAS (a fused multiply-add there would change the last bit on another machine).
+    return DecisionTerms(max(ticks, 1.0), force_sq, position_sq, d0 * w0 + d1 * w1 + d2 * w2)
 
 
 def weighted_reward(terms: DecisionTerms, w: RewardWeights, stopped: bool) -> tuple[float, float, float, float]:

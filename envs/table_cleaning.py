@@ -87,6 +87,10 @@ def disturbance_streams(rng: np.random.Generator, specs: Sequence[DisturbanceSpe
     return out
 
 
+_F64 = np.dtype(np.float64)
+_NONE = np.empty(0)  # run_ticks without an action / an observation to write (the same array type: one compile)
+
+
 class Decision(NamedTuple):
     """One action held over the ticks of a decision: the applied stiffness and whether it was clipped.
 
@@ -199,12 +203,14 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.action_space = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
 
         self.loop = ClosedLoop(p.scene, p.controller)
+        self._data = self.loop.plant.data  # the plant's MjData, one for its lifetime
         terms = self.loop.controller.terms
         self.observer = MomentumObserver(terms.model, p.observer_gain, views=self.loop.controller.views)
         traj = self.reference.trajectory
         self._ref_mean = traj.mean
         self._ref_std = self.reference.force_std
         self._phase_of_tick = self.reference.phase_of_tick
+        self._phase_float = self._phase_of_tick.astype(np.float64)  # the observation's phase entry
         self._n_ref = traj.n_samples
         duration = traj.t_end + p.end_hold
         if p.max_episode_seconds is not None:
@@ -285,11 +291,21 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._no_noise = np.zeros(7)
         self._noise = np.zeros((1, 7))  # replaced by the first chunk of a noisy episode
         self._run_result = np.zeros(tick.RT_SIZE, dtype=np.int64)
+        assert (tick.RT_TICKS, tick.RT_SATURATED, tick.RT_STATUS, tick.RT_AXIS, tick.RT_CLIP) == (0, 1, 2, 3, 4)
+        self._noisy = p.torque_noise > 0.0
+
+        self._dt = p.dt
+        self._reward_weights = p.reward
+        self._decision_every = p.decision_every
         self._obs_slices = tuple((key, slice(a, a + n)) for key, a, n in tick.OBS_LAYOUT)
         self._human_zero = np.zeros(3)
         self._f_true = np.zeros(3)
         self._applied_damping = p.tank_damping is DampingModel.APPLIED
         self._two_zeta = 2.0 * p.qp.damping_ratio
+        # run_ticks's arguments after the action: what start_decision and the observation read
+        self._decision_args = (
+            self._k_min, self._k_max, self._applied_damping, self._two_zeta, self._ref_std, self._phase_float, p.dt
+        )  # fmt: skip
 
     # -- gymnasium API ---------------------------------------------------------
     def reset(
@@ -366,16 +382,45 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return self._observation(), self._info(False)
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        n = self._decision_every
+        if type(action) is np.ndarray and action.dtype == _F64 and action.shape == (3,) and self._undisturbed_for(n):
+            # The whole decision in one compiled call: clip and start, its ticks, the observation after them.
+            # The action is copied into k (clipped there in place): always the array type compiled for, whatever
+            # the caller's array (read-only, strided).
+            k = action.copy()
+            obs = np.empty(tick.OBS_SIZE)
+            self._run_compiled(k, n, k, obs)
+            code = self._run_result.item(tick.RT_CLIP)
+            if code < 0:
+                raise ConfigError(f"action: stiffness must be finite, got {action.tolist()}")
+            self._clipped_actions += code
+            return self.end_decision(Decision(k, code == 1), obs)
         decision = self.begin_decision(action)
-        self.run_ticks(decision, self.params.decision_every)
+        self.run_ticks(decision, n)
         return self.end_decision(decision)
+
+    def _undisturbed_for(self, n: int) -> bool:
+        """Whether the next ``n`` ticks can all run in one compiled call: no disturbance acts or starts, no mode
+        blend runs, the model views hold the current state, the sensor noise chunk covers them."""
+        if self._run_args is None or self._needs_reset:
+            return False
+        schedule = self.schedule
+        if self._tick + n > schedule.next_change or schedule.active or self.loop.controller.blending:
+            return False
+        if self._data.time != self._evaluated_at:
+            return False
+        if self._noisy:
+            if self._noise_left == 0:
+                self._refill_noise()
+            return self._noise_left >= n
+        return True
 
     # -- one decision: begin, ticks, end (the Gymnasium step and the dm_control Task both run these) ----------
     def begin_decision(self, action: np.ndarray) -> Decision:
         """Validate and clip ``action`` and fix what the decision's ticks hold constant."""
         if self._needs_reset:
             raise ConfigError("step: call reset() before step() (and after an episode ends)")
-        if type(action) is np.ndarray and action.dtype == np.float64 and action.shape == (3,):
+        if type(action) is np.ndarray and action.dtype == _F64 and action.shape == (3,):
             a = action  # already a float64 (3,): finiteness is checked while clipping
         else:
             a = _stiffness_action(action)
@@ -383,10 +428,12 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         # Clip; then this decision's reward sums start at 0 and the tank's damping comes from the previous
         # decision: the controller's applied damping, or eq. (16) from the previous stiffness, as the QP assumed.
         code = tick.start_decision(a, self._k_min, self._k_max, k, self._st, self._applied_damping, self._two_zeta)
+        if code == 0:
+            return Decision(k, False)
         if code < 0:
             raise ConfigError(f"action: stiffness must be finite, got {a.tolist()}")
         self._clipped_actions += code
-        return Decision(k, code == 1)
+        return Decision(k, True)
 
     def run_ticks(self, decision: Decision, n: int) -> None:
         """Up to ``n`` 1 kHz ticks of ``decision``; stops early at a safety stop or the episode's end.
@@ -397,14 +444,14 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         next change of the disturbance schedule, while none acts and no mode blend runs, go through one
         compiled call (:meth:`_run_compiled`); the others one by one (:meth:`_tick_python`), the same bits.
         """
-        schedule, ctrl, d = self.schedule, self.loop.controller, self.loop.plant.data
+        schedule, ctrl, d = self.schedule, self.loop.controller, self._data
         left = n
         while left > 0 and not self._stopped and self._tick < self._max_ticks:
             i = self._tick
             if (
-                self._run_args is not None
+                i < schedule.next_change
                 and not schedule.active
-                and i < schedule.next_change
+                and self._run_args is not None
                 and not ctrl.blending
                 and d.time == self._evaluated_at
             ):
@@ -413,27 +460,31 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 self._tick_python(decision.k)
                 left -= 1
 
-    def _run_compiled(self, k: np.ndarray, batch: int) -> int:
+    def _run_compiled(self, k: np.ndarray, batch: int, action: np.ndarray = _NONE, obs: np.ndarray = _NONE) -> int:
         """Up to ``batch`` undisturbed ticks in one call of :func:`~vicbench.kernels.env_tick.run_ticks`; the
-        ticks run."""
+        ticks run. With ``action`` the call starts the decision (clipped into ``k``; ``RT_CLIP`` says how), with
+        ``obs`` it writes the observation after the ticks."""
         ctrl, result, i = self.loop.controller, self._run_result, self._tick
         row = -1
-        if self.params.torque_noise > 0.0:
+        if self._noisy:
             if self._noise_left == 0:
                 self._refill_noise()
             batch = min(batch, self._noise_left)
             row = _NOISE_CHUNK - self._noise_left
-        tick.run_ticks(*self._run_args, self._noise, row, k, i, batch, self._n_ref, self._max_ticks, result)
-        ran = int(result[tick.RT_TICKS])
+        tick.run_ticks(
+            *self._run_args, self._noise, row, k, i, batch, self._n_ref, self._max_ticks, result, action,
+            *self._decision_args, obs,
+        )  # fmt: skip
+        ran, saturated, status, axis, _ = result.tolist()  # RT_TICKS, RT_SATURATED, RT_STATUS, RT_AXIS, RT_CLIP
         self._tick = i + ran
         if row >= 0:
             self._noise_left -= ran
-        ctrl.saturation_count += int(result[tick.RT_SATURATED])
+        if saturated:
+            ctrl.saturation_count += saturated
         ctrl.views.invalidate()  # the loop rewrote the views in place: their cache key is stale
-        self._evaluated_at = self.loop.plant.data.time
-        if result[tick.RT_STATUS]:
-            ctrl.raise_failure(int(result[tick.RT_STATUS]))
-        axis = int(result[tick.RT_AXIS])
+        self._evaluated_at = self._data.time
+        if status:
+            ctrl.raise_failure(status)
         if axis == -2:
             raise np.linalg.LinAlgError("momentum observer: arm Jacobian is singular")
         if axis >= 0:  # a safety stop (run_ticks stops there only when the monitor is on)
@@ -503,23 +554,28 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._noise_left -= 1
         return noise
 
-    def end_decision(self, decision: Decision) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        """Reward, termination and info of a decision whose ticks have run (the Gymnasium step's return)."""
+    def end_decision(
+        self, decision: Decision, obs: np.ndarray | None = None
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Reward, termination and info of a decision whose ticks have run (the Gymnasium step's return);
+        ``obs``: the observation buffer already written after them (else it is computed here)."""
         st = self._st
         terms = decision_terms(st, decision.k, self._k_min, self._inv_k_range)
         self.last_decision = terms
-        reward, force_term, pos_term, k_term = weighted_reward(terms, self.params.reward, self._stopped)
-        terminated = self._stopped or (self._tick >= self._max_ticks and not self._truncating)
-        truncated = (not terminated) and self._tick >= self._max_ticks
+        stopped = self._stopped
+        reward, force_term, pos_term, k_term = weighted_reward(terms, self._reward_weights, stopped)
+        ended = self._tick >= self._max_ticks
+        terminated = stopped or (ended and not self._truncating)
+        truncated = ended and not terminated
         if terminated or truncated:
             self._needs_reset = True
-        info = self._info(bool(st[tick.E_SATURATED]))
+        info = self._info(st[tick.E_SATURATED] != 0.0)
         info["reward_force"] = -force_term
         info["reward_position"] = -pos_term
         info["reward_stiffness"] = -k_term
         info["action_clipped"] = decision.clipped
         info["clipped_actions"] = self._clipped_actions
-        return self._observation(), float(reward), bool(terminated), bool(truncated), info
+        return self._observation(obs), reward, terminated, truncated, info
 
     # -- disturbances ------------------------------------------------------------
     def _undisturbed(self) -> None:
@@ -541,12 +597,13 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return active
 
     # -- observation / info ------------------------------------------------------
-    def _observation(self) -> dict[str, np.ndarray]:
-        """A fresh observation: one new buffer per call, each value a view of it (never changed afterwards)."""
-        j = min(self._tick, self._n_ref - 1)  # the reference of the tick the next action will drive
-        buf = tick.observation(
-            self._st, self._ref_mean, self._ref_std, j, self._tick * self.params.dt, float(self._phase_of_tick[j])
-        )
+    def _observation(self, buf: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """A fresh observation: one new buffer per call (``buf`` if it is already written), each value a view
+        of it (never changed afterwards)."""
+        if buf is None:
+            i = self._tick
+            j = i if i < self._n_ref else self._n_ref - 1  # the reference of the tick the next action will drive
+            buf = tick.observation(self._st, self._ref_mean, self._ref_std, j, i * self._dt, self._phase_float.item(j))
         return {key: buf[s] for key, s in self._obs_slices}
 
     def _info(self, saturated: bool) -> dict[str, Any]:
@@ -557,19 +614,19 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             row = self._rec[i]
             irow = self._rec_i[i]
             contact_force = row[tick.R_FORCE_TRUE : tick.R_FORCE_TRUE + 3].copy()
-            in_contact = bool(irow[tick.RI_IN_CONTACT])
-            active = int(irow[tick.RI_DISTURBANCE])
-            table_lift = float(row[tick.R_TABLE_LIFT])
+            in_contact = irow[tick.RI_IN_CONTACT] != 0
+            active = irow.item(tick.RI_DISTURBANCE)
+            table_lift = row.item(tick.R_TABLE_LIFT)
         return {
             "contact_force": contact_force,
-            "in_contact": in_contact,
+            "in_contact": bool(in_contact),
             "safety_stop": self._stopped,
             "stop_reason": self._stop_reason,
-            "torque_saturated": saturated,
+            "torque_saturated": bool(saturated),
             "disturbance_active": active >= 0,
             "disturbance": self.schedule.name(active),
             "table_lift": table_lift,
-            "tank_energy": float(self._st[tick.E_TANK]),
+            "tank_energy": self._st.item(tick.E_TANK),
             "ticks": self._tick,
         }
 

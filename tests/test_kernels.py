@@ -386,3 +386,43 @@ def test_every_kernel_declares_its_oracle_and_the_twins_are_named_after_it():
                 assert (root / oracle).is_file(), oracle
                 if kernel != "env_tick":  # the whole tick's oracle is the twins of its two parts
                     assert Path(oracle).stem.endswith(kernel), f"{oracle} is not named as the twin of {kernel}"
+
+
+def test_scratch_arrays_are_stack_arrays_like_numpy_empty():
+    """``kernels.scratch``: the shape, dtype and strides of ``np.empty`` of the literal shape, one slot per call
+    site (two arrays never share memory), and a shape that is not a literal is refused at compile time."""
+    import numba
+
+    from vicbench.kernels.scratch import empty1, empty2, empty3
+
+    @numba.njit(cache=False)
+    def fill() -> tuple:
+        a = empty1(4)
+        b = empty2(3, 5)
+        c = empty3(2, 3, 4)
+        d = empty2(3, 5)
+        for i in range(4):
+            a[i] = i
+        for i in range(3):
+            for j in range(5):
+                b[i, j] = 10.0 * i + j
+                d[i, j] = -1.0
+        for i in range(2):
+            for j in range(3):
+                for k in range(4):
+                    c[i, j, k] = 100.0 * i + 10.0 * j + k
+        return a.copy(), b.copy(), c.copy(), d.copy(), b.strides, c.strides
+
+    a, b, c, d, b_strides, c_strides = fill()
+    np.testing.assert_array_equal(a, np.arange(4.0))
+    np.testing.assert_array_equal(b, 10.0 * np.arange(3)[:, None] + np.arange(5)[None, :])
+    np.testing.assert_array_equal(c, np.fromfunction(lambda i, j, k: 100.0 * i + 10.0 * j + k, (2, 3, 4)))
+    np.testing.assert_array_equal(d, np.full((3, 5), -1.0))  # its own memory: writing d left b alone
+    assert b_strides == np.empty((3, 5)).strides and c_strides == np.empty((2, 3, 4)).strides
+
+    @numba.njit(cache=False)
+    def runtime_shape(n: int) -> float:
+        return empty1(n)[0]
+
+    with pytest.raises(numba.core.errors.TypingError):
+        runtime_shape(3)

@@ -25,6 +25,8 @@ def rigid_body_model(model: pin.Model) -> tuple[np.ndarray, ...]:
     n = model.nv
     if model.nq != n or model.njoints != n + 1:
         raise ConfigError(f"rigid_body_model: only 1-DoF joints are supported (nq {model.nq}, nv {n})")
+    if n > rb.MAX_JOINTS:
+        raise ConfigError(f"rigid_body_model: at most {rb.MAX_JOINTS} joints are supported, the model has {n}")
     jtype = np.empty(n, dtype=np.int64)
     axis = np.zeros((n, 3))
     parent = np.empty(n, dtype=np.int64)

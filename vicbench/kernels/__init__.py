@@ -40,5 +40,6 @@ ORACLES: dict[str, tuple[str, ...]] = {
     "foam": ("vicbench/robot/foam.py",),
     "plant": ("vicbench/robot/plant.py",),
     "rigid_body": ("pinocchio",),
+    "scratch": ("numpy",),
 }
 """Kernel module -> its oracles: twin files of this repository (named after the kernel) or outside libraries."""

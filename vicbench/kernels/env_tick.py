@@ -26,6 +26,7 @@ from vicbench.kernels.jit import kernel
 from vicbench.kernels.observer import S_WRENCH, observer_update
 from vicbench.kernels.plant import physics_step
 from vicbench.kernels.rigid_body import rigid_body_terms
+from vicbench.kernels.scratch import empty1
 from vicbench.kernels.tank import tank_advance
 
 # running state
@@ -279,7 +280,7 @@ def observe_core(
     """:func:`observe` with the contact force ``f_true`` summed already (``in_contact``: any contact)."""
     dt = ep[EP_DT]
     phase = phases[j]
-    tau = np.empty(7)
+    tau = empty1(7)
     for c in range(7):
         tau[c] = out[imp.O_ARM + c] + noise[c]
     if not observer_update(m, g, ct_qd, j_world, rot_joint, pos_joint, frame, qd, tau, ep[EP_GAIN], dt, obs_state, tcp):
@@ -361,6 +362,15 @@ OBS_SIZE = 36
 def observation(st: np.ndarray, ref: np.ndarray, std: np.ndarray, j: int, time: float, phase: float) -> np.ndarray:
     """A new observation buffer (layout :data:`OBS_LAYOUT`) for the tick that reference row ``j`` describes."""
     buf = np.empty(OBS_SIZE)
+    fill_observation(st, ref, std, j, time, phase, buf)
+    return buf
+
+
+@kernel
+def fill_observation(
+    st: np.ndarray, ref: np.ndarray, std: np.ndarray, j: int, time: float, phase: float, buf: np.ndarray
+) -> None:
+    """:func:`observation` into ``buf`` (:data:`OBS_SIZE`,)."""
     for c in range(3):
         pos = st[E_POS + c]
         buf[c] = pos
@@ -378,7 +388,6 @@ def observation(st: np.ndarray, ref: np.ndarray, std: np.ndarray, j: int, time: 
     buf[30] = st[E_TANK]
     buf[31] = time
     buf[32] = phase
-    return buf
 
 
 @kernel
@@ -500,7 +509,8 @@ RT_TICKS = 0  # ticks run
 RT_SATURATED = 1  # ticks with a saturated arm torque
 RT_STATUS = 2  # the controller's failure status (0: none)
 RT_AXIS = 3  # -1, the axis of a safety signal above F_max (0..2, the last tick's), or -2: observer failure
-RT_SIZE = 4
+RT_CLIP = 4  # with an action: clip's code (:func:`clip_action`: -1 NaN/inf, no tick ran; 1 clipped; 0)
+RT_SIZE = 5
 
 
 @kernel
@@ -569,9 +579,18 @@ def run_ticks(
     n_ref: int,
     max_ticks: int,
     result: np.ndarray,
+    a: np.ndarray,
+    k_min: np.ndarray,
+    k_max: np.ndarray,
+    applied_damping: bool,
+    two_zeta: float,
+    ref_std: np.ndarray,
+    phases_f: np.ndarray,
+    dt: float,
+    obs: np.ndarray,
 ) -> None:
-    """Up to ``n`` undisturbed ticks from tick ``i0`` in one call, each exactly the environment's tick: the tank
-    and the controller (:func:`control`), the physics step (:func:`vicbench.kernels.plant.physics_step`), the
+    """Up to ``n`` undisturbed ticks from tick ``i0`` in one call, each exactly the environment's tick: the tank,
+    the controller and the physics step (:func:`control_step`), the
     model terms at the state reached (:func:`vicbench.kernels.rigid_body.rigid_body_terms` into the arrays
     ``m`` .. ``ct_qd`` the kernels read), the contact force and the pad's limits read from the ``mjData``,
     then :func:`observe_core` (no disturbance acts: the caller runs the ticks where one does itself).
@@ -579,26 +598,35 @@ def run_ticks(
     ``noise``: the sensor noise chunk, row ``noise_row`` for the first tick (-1: no noise). Stops after a
     controller failure, an observer failure, a safety stop (``safety_stop``) or tick ``max_ticks``; ``result``
     (``RT_*``) says how many ticks ran and why it stopped.
+
+    A whole decision in one call (the environment's step when all its ticks are undisturbed): with an action
+    ``a`` (3,), first :func:`start_decision` (clip ``a`` into ``k`` between ``k_min`` and ``k_max``, start the
+    reward sums and the tank's damping; NaN/inf: no tick runs), and with ``obs`` of :data:`OBS_SIZE` the
+    observation after the last tick run (:func:`fill_observation`; ``ref_std``, the phases as floats, ``dt``).
+    Empty ``a`` / ``obs``: neither.
     """
     zero = np.zeros(7)
     result[RT_TICKS] = 0
     result[RT_SATURATED] = 0
     result[RT_STATUS] = 0
     result[RT_AXIS] = -1
+    result[RT_CLIP] = 0
+    if a.shape[0] == 3:
+        code = start_decision(a, k_min, k_max, k, st, applied_damping, two_zeta)
+        result[RT_CLIP] = code
+        if code < 0:
+            return
     for t in range(n):
         i = i0 + t
         j = i if i < n_ref else n_ref - 1
-        status = control(
+        status = control_step(
             m, nle, g, j_world, rot_joint, pos_joint, q, qd, ref, rot_d, par, gains, base_vel, out, ctrl, act, st,
-            ep, k, j,
+            ep, model, data, site_xpos, qpos, qvel, qfrc_applied, pair_friction, foam_par, foam_state, plant_par,
+            plant_state, buf, k, j,
         )  # fmt: skip
         if status != 0:
             result[RT_STATUS] = status
             return
-        physics_step(
-            model, data, site_xpos, qpos, qvel, qfrc_applied, pair_friction, foam_par, foam_state, plant_par,
-            plant_state, buf,
-        )  # fmt: skip
         if out[imp.O_ANY_SATURATED] != 0.0:
             result[RT_SATURATED] += 1
         rigid_body_terms(
@@ -616,6 +644,10 @@ def run_ticks(
         result[RT_TICKS] = t + 1
         if code == -2 or (code >= 0 and safety_stop):
             result[RT_AXIS] = code
-            return
+            break
         if i + 1 >= max_ticks:
-            return
+            break
+    if obs.shape[0] == OBS_SIZE:
+        i = i0 + result[RT_TICKS]
+        j = i if i < n_ref else n_ref - 1
+        fill_observation(st, ref, ref_std, j, i * dt, phases_f[j], obs)

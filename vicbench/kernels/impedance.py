@@ -25,6 +25,7 @@ from vicbench.kernels.damping import double_diagonalization
 from vicbench.kernels.jit import kernel
 from vicbench.kernels.kinematics import tcp_kinematics
 from vicbench.kernels.linalg import cholesky, cholesky_solve, log3
+from vicbench.kernels.scratch import empty1, empty2
 
 # parameters (constant per controller)
 P_ROT_K = 0
@@ -93,12 +94,12 @@ def impedance_tick(
     Jacobians (world) and the TCP parent joint's pose at (q, qd); ``q``, ``qd``: the first 10 entries are
     read. Returns a status code (``OK`` or the failure).
     """
-    pos = np.empty(3)
-    rot = np.empty((3, 3))
-    jac = np.empty((6, 10))
+    pos = empty1(3)
+    rot = empty2(3, 3)
+    jac = empty2(6, 10)
     tcp_kinematics(j_world, rot_joint, pos_joint, par[P_FRAME : P_FRAME + 12], pos, rot, jac)
 
-    twist = np.zeros(6)
+    twist = empty1(6)
     for i in range(6):
         acc = 0.0
         for c in range(10):
@@ -106,25 +107,25 @@ def impedance_tick(
         twist[i] = acc
 
     # X_a = M_a^-1 J_a^T (7 x 6)
-    low = np.empty((7, 7))
+    low = empty2(7, 7)
     m_a = m[3:, 3:]
     if not cholesky(m_a, 7, low):
         return ARM_INERTIA_NOT_PD
-    x_a = np.empty((7, 6))
+    x_a = empty2(7, 6)
     for i in range(7):
         for c in range(6):
             x_a[i, c] = jac[c, 3 + i]
     cholesky_solve(low, 7, x_a, 6)
 
     # J_b M_v^-1 (6 x 3), G_b, G_a, Lambda^-1, Lambda_W^-1
-    jb_minv = np.empty((6, 3))
+    jb_minv = empty2(6, 3)
     for i in range(6):
         for c in range(3):
             jb_minv[i, c] = jac[i, c] * par[P_BASE_MASS_INV + c]
     s_b = gains[G_SIGMA]
     s_a = gains[G_SIGMA + 3]
-    lambda_inv = np.empty((6, 6))
-    lambda_w_inv = np.empty((6, 6))
+    lambda_inv = empty2(6, 6)
+    lambda_w_inv = empty2(6, 6)
     for i in range(6):
         for j in range(6):
             gb = 0.0
@@ -137,22 +138,22 @@ def impedance_tick(
             lambda_w_inv[i, j] = s_b * gb + s_a * ga
 
     # Impedance wrench with double-diagonalisation damping
-    err = np.empty(6)
+    err = empty1(6)
     for i in range(3):
         err[i] = pos[i] - x_d[i]
-    r_err = np.empty((3, 3))
+    r_err = empty2(3, 3)
     for i in range(3):
         for j in range(3):
             r_err[i, j] = rot[i, 0] * rot_d[j, 0] + rot[i, 1] * rot_d[j, 1] + rot[i, 2] * rot_d[j, 2]
     log3(r_err, err[3:])
-    k = np.empty(6)
+    k = empty1(6)
     for i in range(3):
         k[i] = k3[i]
         k[3 + i] = par[P_ROT_K]
-    damping = np.empty((6, 6))
+    damping = empty2(6, 6)
     if not double_diagonalization(lambda_inv, k, par[P_ZETA], damping):
         return DAMPING_NOT_PD
-    wrench = np.empty(6)
+    wrench = empty1(6)
     for i in range(6):
         acc = 0.0
         for j in range(6):
@@ -160,10 +161,10 @@ def impedance_tick(
         wrench[i] = -k[i] * err[i] - acc
 
     # Eq. (4), corrected
-    tau0 = np.empty(10)
+    tau0 = empty1(10)
     for i in range(10):
         tau0[i] = -gains[G_D0 + i] * qd[i] - gains[G_K0 + i] * (q[i] - gains[G_Q0 + i])
-    rhs = np.empty((6, 1))
+    rhs = empty2(6, 1)
     for i in range(6):
         acc = 0.0
         for j in range(6):
@@ -173,11 +174,11 @@ def impedance_tick(
         for c in range(7):
             acc -= x_a[c, i] * tau0[3 + c]
         rhs[i, 0] = acc
-    low6 = np.empty((6, 6))
+    low6 = empty2(6, 6)
     if not cholesky(lambda_w_inv, 6, low6):
         return WEIGHTED_INERTIA_SINGULAR
     cholesky_solve(low6, 6, rhs, 1)
-    tau = np.empty(10)
+    tau = empty1(10)
     for c in range(10):
         acc = 0.0
         for i in range(6):

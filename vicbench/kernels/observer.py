@@ -19,6 +19,7 @@ import numpy as np
 from vicbench.kernels.jit import kernel
 from vicbench.kernels.kinematics import tcp_kinematics
 from vicbench.kernels.linalg import cholesky, cholesky_solve
+from vicbench.kernels.scratch import empty1, empty2
 
 # observer state
 S_P0 = 0
@@ -63,11 +64,11 @@ def observer_update(
 
     ``frame``: the TCP frame placement (12,), as in :func:`vicbench.kernels.kinematics.tcp_kinematics`.
     """
-    pos = np.empty(3)
-    rot = np.empty((3, 3))
-    jac = np.empty((6, 10))
+    pos = empty1(3)
+    rot = empty2(3, 3)
+    jac = empty2(6, 10)
     tcp_kinematics(j_world, rot_joint, pos_joint, frame, pos, rot, jac)
-    p = np.empty(7)
+    p = empty1(7)
     momentum(m, qd, p)
     for i in range(7):
         beta = ct_qd[3 + i] - g[3 + i]
@@ -75,8 +76,8 @@ def observer_update(
         state[S_INTEGRAL + i] = integral
     for i in range(7):
         state[S_RESIDUAL + i] = gain * (p[i] - state[S_P0 + i] - state[S_INTEGRAL + i])
-    a = np.empty((6, 6))
-    b = np.empty((6, 1))
+    a = empty2(6, 6)
+    b = empty2(6, 1)
     for i in range(6):
         for j in range(6):
             acc = 0.0
@@ -87,7 +88,7 @@ def observer_update(
         for c in range(7):
             acc += jac[i, 3 + c] * state[S_RESIDUAL + c]
         b[i, 0] = acc
-    low = np.empty((6, 6))
+    low = empty2(6, 6)
     if not cholesky(a, 6, low):
         return False
     cholesky_solve(low, 6, b, 1)

@@ -19,6 +19,10 @@ from __future__ import annotations
 import numpy as np
 
 from vicbench.kernels.jit import kernel
+from vicbench.kernels.scratch import empty1, empty2, empty3
+
+MAX_JOINTS = 32
+"""The most joints :func:`rigid_body_terms` takes (its scratch arrays are this size, on the stack)."""
 
 # joint types
 PRISMATIC = 0
@@ -112,12 +116,15 @@ def rigid_body_terms(
     frames in the world, ``jac`` (6, n) the joint Jacobians (world), ``m`` (n, n), ``nle`` (n) = C qd + g,
     ``g`` (n), ``ctqd`` (n) = C^T qd."""
     n = jtype.size
-    rot = np.empty((3, 3))
-    r_q = np.empty((3, 3))
-    u = np.empty(3)
-    s = np.empty((n, 6))  # joint axes (world motions)
-    com = np.empty((n, 3))
-    iw = np.empty((n, 3, 3))  # rotational inertia about the com, world
+    if n > MAX_JOINTS:
+        raise ValueError("rigid_body_terms: more joints than MAX_JOINTS (32)")
+    # scratch on the stack (every entry read below is written first); rows n.. unused
+    rot = empty2(3, 3)
+    r_q = empty2(3, 3)
+    u = empty1(3)
+    s = empty2(MAX_JOINTS, 6)  # joint axes (world motions)
+    com = empty2(MAX_JOINTS, 3)
+    iw = empty3(MAX_JOINTS, 3, 3)  # rotational inertia about the com, world
     for i in range(n):
         p = parent[i]
         # oMi = oMparent * placement * joint motion
@@ -191,15 +198,15 @@ def rigid_body_terms(
                 iw[i, a, b] = acc
 
     # velocities, bias accelerations (RNEA with qdd = 0), gravity-only accelerations
-    v = np.zeros((n, 6))
-    acc_v = np.zeros((n, 6))
-    acc_g = np.zeros((n, 6))
-    f_v = np.zeros((n, 6))  # body forces of the bias terms
-    f_g = np.zeros((n, 6))  # of gravity alone
-    h = np.zeros((n, 6))  # body momenta
-    tmp = np.empty(6)
-    tmp2 = np.empty(6)
-    sq = np.empty(6)
+    v = empty2(MAX_JOINTS, 6)
+    acc_v = empty2(MAX_JOINTS, 6)
+    acc_g = empty2(MAX_JOINTS, 6)
+    f_v = empty2(MAX_JOINTS, 6)  # body forces of the bias terms
+    f_g = empty2(MAX_JOINTS, 6)  # of gravity alone
+    h = empty2(MAX_JOINTS, 6)  # body momenta
+    tmp = empty1(6)
+    tmp2 = empty1(6)
+    sq = empty1(6)
     for i in range(n):
         p = parent[i]
         for a in range(6):
@@ -240,9 +247,9 @@ def rigid_body_terms(
                 h[p, a] += h[i, a]
 
     # M by composite rigid bodies: M[i, j] = S_i . (Yc_j S_j) for i an ancestor of (or equal to) j
-    cm = np.empty(n)  # composite mass
-    cc = np.empty((n, 3))  # composite com * mass
-    ci = np.empty((n, 3, 3))  # composite rotational inertia about the world origin
+    cm = empty1(MAX_JOINTS)  # composite mass
+    cc = empty2(MAX_JOINTS, 3)  # composite com * mass
+    ci = empty3(MAX_JOINTS, 3, 3)  # composite rotational inertia about the world origin
     for i in range(n):
         cm[i] = mass[i]
         for a in range(3):
@@ -262,7 +269,7 @@ def rigid_body_terms(
     for i in range(n):
         for j in range(n):
             m[i, j] = 0.0  # joints on different branches do not couple
-    f = np.empty(6)
+    f = empty1(6)
     for j in range(n):
         # f = Yc_j S_j with Yc about the origin: [m v + w x (m c); (m c) x v + I_o w]
         vx, vy, vz, wx, wy, wz = s[j, 0], s[j, 1], s[j, 2], s[j, 3], s[j, 4], s[j, 5]
