@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -173,14 +174,16 @@ def test_teach_parses_its_arguments_and_calls_the_teaching_session(
 ) -> None:
     got: list[tuple] = []
 
-    def fake_teach(out, n_demos, seed, *, progress, overwrite):
-        got.append((out, n_demos, seed, overwrite))
+    def fake_teach(out, n_demos, seed, *, progress, overwrite, workers):
+        got.append((out, n_demos, seed, overwrite, workers))
         progress(0, n_demos, 5, 10)
         return [Path(out) / "demo_000.npz"]
 
     monkeypatch.setattr(vicbench.teaching, "teach", fake_teach)
     assert main(["teach", "--out", str(tmp_path), "--demos", "2", "--seed", "4", "--overwrite"]) == 0
-    assert got == [(tmp_path, 2, 4, True)]
+    assert got == [(tmp_path, 2, 4, True, max(1, min(os.cpu_count() or 1, 2)))]
+    assert main(["teach", "--out", str(tmp_path), "--demos", "3", "--workers", "1"]) == 0
+    assert got[-1] == (tmp_path, 3, 0, False, 1)
     assert str(tmp_path / "demo_000.npz") in capsys.readouterr().out
     with pytest.raises(SystemExit) as exc:
         main(["teach", "--help"])

@@ -148,6 +148,25 @@ def test_demonstrations_vary_like_a_persons():
     assert abs(pa - pb) > 0.2  # a different pressing force
 
 
+def test_teaching_in_processes_writes_the_same_files_as_in_one(tmp_path):
+    """``teach(workers=2)`` records each demonstration in a worker process: the same arrays, bit for bit, as
+    one process recording them in turn, and progress reports each demonstration once, when it is done."""
+    short = TeachingConfig(task=CleaningTask(n_strokes=1), end_hold=0.2)
+    reports: list[tuple[int, int, int, int]] = []
+    one = teach(tmp_path / "one", 2, 5, short)
+    two = teach(tmp_path / "two", 2, 5, short, progress=lambda *a: reports.append(a), workers=2)
+    assert [p.name for p in one] == [p.name for p in two]
+    for a, b in zip(one, two, strict=True):
+        with np.load(a) as fa, np.load(b) as fb:
+            assert sorted(fa.files) == sorted(fb.files)
+            for name in fa.files:
+                np.testing.assert_array_equal(fa[name], fb[name], err_msg=f"{a.name}: {name}")
+        assert a.with_suffix(".json").read_text() == b.with_suffix(".json").read_text()
+    assert sorted(r[0] for r in reports) == [0, 1] and all(r[1] == 2 and r[2] == r[3] > 0 for r in reports)
+    with pytest.raises(ConfigError, match="workers"):
+        teach(tmp_path / "bad", 2, 0, short, workers=0)
+
+
 # What the regenerated model must reproduce is the reference it produces, not its parameters: on another CPU
 # (BLAS kernels, thread counts) the demonstrations and the fit differ in their last bits, and EM turns
 # those into relative differences of up to ~1e-5 in the GMM's parameters (issue 19) that cancel in GMR.

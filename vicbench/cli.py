@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -142,6 +143,11 @@ def build_parser() -> argparse.ArgumentParser:
     teach.add_argument("--demos", type=int, default=3, help="number of demonstrations (default 3)")
     teach.add_argument("--seed", type=int, default=0, help="seed of the first demonstration (default 0)")
     teach.add_argument("--overwrite", action="store_true", help="replace existing demonstrations in --out")
+    teach.add_argument(
+        "--workers",
+        type=int,
+        help="processes recording demonstrations at once (default: the cores, at most --demos; the same files)",
+    )
     teach.set_defaults(func=_cmd_teach)
 
     _add_train_parser(sub)
@@ -383,20 +389,31 @@ def _cmd_teach(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out: {exc}") from None
     from vicbench.kernels.jit import announce_compile
 
+    workers = args.workers if args.workers is not None else max(1, min(os.cpu_count() or 1, args.demos))
     announce_compile(("impedance.impedance_tick", "observer.observer_update"))  # the teacher's closed loop
-    bar = tqdm(total=0, unit="tick", unit_scale=True, desc="teaching", dynamic_ncols=True)
-    state = {"demo": -1}
+    if workers > 1 and args.demos > 1:
+        # each process compiles (or loads) the kernels itself, then records whole demonstrations
+        bar = tqdm(total=args.demos, unit="demo", desc=f"teaching on {min(workers, args.demos)} processes")
 
-    def progress(k: int, n_demos: int, i: int, n: int) -> None:
-        if k != state["demo"]:
-            state["demo"] = k
-            bar.reset(total=n)
-            bar.set_description(f"demonstration {k + 1}/{n_demos}")
-        bar.n = i
-        bar.refresh()
+        def progress(k: int, n_demos: int, i: int, n: int) -> None:
+            bar.update(1)
+
+    else:
+        bar = tqdm(total=0, unit="tick", unit_scale=True, desc="teaching", dynamic_ncols=True)
+        state = {"demo": -1}
+
+        def progress(k: int, n_demos: int, i: int, n: int) -> None:
+            if k != state["demo"]:
+                state["demo"] = k
+                bar.reset(total=n)
+                bar.set_description(f"demonstration {k + 1}/{n_demos}")
+            bar.n = i
+            bar.refresh()
 
     try:
-        paths = teaching.teach(args.out, args.demos, args.seed, progress=progress, overwrite=args.overwrite)
+        paths = teaching.teach(
+            args.out, args.demos, args.seed, progress=progress, overwrite=args.overwrite, workers=workers
+        )
     finally:
         bar.close()
     for path in paths:

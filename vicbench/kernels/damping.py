@@ -12,6 +12,10 @@ import numpy as np
 
 from vicbench.kernels.jit import kernel
 from vicbench.kernels.linalg import symmetric_eigen
+from vicbench.kernels.scratch import empty1, empty2
+
+MAX_SIZE = 6
+"""The largest stiffness (m, m) :func:`double_diagonalization` takes: a Cartesian wrench's six axes."""
 
 
 @kernel
@@ -21,14 +25,19 @@ def double_diagonalization(lambda_inv: np.ndarray, k: np.ndarray, zeta: float, d
     Returns False (``d`` untouched) when ``C`` is not positive definite.
     """
     m = k.shape[0]
-    s = np.sqrt(k)
-    c = np.empty((m, m))
+    if m > MAX_SIZE:
+        raise ValueError("double_diagonalization: at most 6 x 6 (MAX_SIZE)")
+    # scratch on the stack, the leading m x m block used
+    s = empty1(MAX_SIZE)
+    for i in range(m):
+        s[i] = math.sqrt(k[i])
+    c = empty2(MAX_SIZE, MAX_SIZE)
     for i in range(m):
         for j in range(m):
             c[i, j] = lambda_inv[i, j] * (s[i] * s[j])
-    w = np.empty(m)
-    v = np.empty((m, m))
-    work = np.empty((m, m))
+    w = empty1(MAX_SIZE)
+    v = empty2(MAX_SIZE, MAX_SIZE)
+    work = empty2(MAX_SIZE, MAX_SIZE)
     symmetric_eigen(c, m, w, v, work)
     for i in range(m):
         if not w[i] > 0.0:

@@ -25,7 +25,7 @@ from vicbench.closed_loop import ClosedLoop
 from vicbench.control.modes import MotionMode
 from vicbench.control.momentum_observer import MomentumObserver
 from vicbench.control.params import ControllerParams
-from vicbench.errors import ConfigError
+from vicbench.errors import ConfigError, VicbenchError
 from vicbench.io_atomic import to_jsonable
 from vicbench.learning import Demonstration, save_demo_set
 from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
@@ -147,12 +147,61 @@ def teach(
     config: TeachingConfig | None = None,
     progress: Callable[[int, int, int, int], None] | None = None,
     overwrite: bool = False,
+    workers: int = 1,
 ) -> list[Path]:
-    """Record ``n_demos`` demonstrations (seeds ``seed, seed + 1, ...``) into ``out_dir``."""
-    if not isinstance(n_demos, int) or not 1 <= n_demos <= 100:
+    """Record ``n_demos`` demonstrations (seeds ``seed, seed + 1, ...``) into ``out_dir``.
+
+    ``workers`` > 1 records them in that many processes at once (each demonstration depends on its seed alone,
+    so the files are the same bits either way). ``progress(k, n_demos, i, n)``: tick ``i`` of ``n`` of
+    demonstration ``k`` (one process), or ``i == n`` as each demonstration is done (several). Nothing is
+    written unless every demonstration is recorded.
+    """
+    if not isinstance(n_demos, int) or isinstance(n_demos, bool) or not 1 <= n_demos <= 100:
         raise ConfigError(f"n_demos: expected an integer in [1, 100], got {n_demos!r}")
-    demos = []
-    for k in range(n_demos):
-        cb = None if progress is None else (lambda i, n, k=k: progress(k, n_demos, i, n))
-        demos.append(record_demonstration(seed + k, config, cb))
+    if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= 64:
+        raise ConfigError(f"workers: expected an integer in [1, 64], got {workers!r}")
+    if workers == 1 or n_demos == 1:
+        demos = []
+        for k in range(n_demos):
+            cb = None if progress is None else (lambda i, n, k=k: progress(k, n_demos, i, n))
+            demos.append(record_demonstration(seed + k, config, cb))
+    else:
+        demos = _record_in_processes(n_demos, seed, config, progress, workers)
     return save_demo_set(out_dir, demos, overwrite=overwrite)
+
+
+def demonstration_job(k: int, seed: int, config: TeachingConfig | None) -> dict[str, Demonstration]:
+    """Demonstration ``k`` (seed ``seed + k``) in a worker process: a
+    :class:`~vicbench.benchmark.worker_pool.LocalProcessPool` job."""
+    return {"demo": record_demonstration(seed + k, config)}
+
+
+def _record_in_processes(
+    n_demos: int,
+    seed: int,
+    config: TeachingConfig | None,
+    progress: Callable[[int, int, int, int], None] | None,
+    workers: int,
+) -> list[Demonstration]:
+    from vicbench.benchmark.worker_pool import LocalProcessPool
+
+    done: dict[int, Demonstration] = {}
+
+    def on_done(k: int, row: dict[str, Demonstration]) -> None:
+        done[k] = row["demo"]
+        if progress is not None:
+            n = len(row["demo"].t)
+            progress(k, n_demos, n, n)
+
+    def on_crash(k: int, reason: str) -> dict[str, Demonstration]:
+        raise VicbenchError(f"teach: the process recording demonstration {k + 1} (seed {seed + k}) died ({reason})")
+
+    LocalProcessPool(min(workers, n_demos)).run(
+        list(range(n_demos)),
+        demonstration_job,
+        (seed, config),
+        key=lambda k: f"demonstration {k + 1} (seed {seed + k})",
+        on_done=on_done,
+        on_crash=on_crash,
+    )
+    return [done[k] for k in range(n_demos)]
