@@ -16,9 +16,8 @@ tick (:func:`vicbench.kernels.env_tick.observe`, running state ``E_FORCE_SQ``, `
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
-
-import numpy as np
 
 from vicbench.envs.params import RewardWeights
 from vicbench.kernels import env_tick as tick
@@ -47,14 +46,18 @@ class DecisionTerms(NamedTuple):
         return self.force_sq / self.ticks
 
 
-def decision_terms(st: np.ndarray, k: np.ndarray, k_min: np.ndarray, inv_k_range: np.ndarray) -> DecisionTerms:
-    """The terms of the decision whose ticks have run (``st``: the environment's running state, ``E_*``)."""
-    ticks, force_sq, position_sq = st[tick.E_TICKS : tick.E_POS_SQ + 1].tolist()
-    d0, d1, d2 = (k - k_min).tolist()
-    w0, w1, w2 = inv_k_range.tolist()
+def decision_terms(
+    st: Sequence[float], k: Sequence[float], k_min: Sequence[float], inv_k_range: Sequence[float]
+) -> DecisionTerms:
+    """The terms of the decision whose ticks have run: ``st`` the environment's running state (``E_*``) as
+    Python floats, ``k`` the applied stiffness, ``k_min`` and ``1 / (k_max - k_min)`` per axis."""
+    k0, k1, k2 = k
+    m0, m1, m2 = k_min
+    w0, w1, w2 = inv_k_range
     # The dot product summed left to right in Python floats: the same bits as np.dot's three terms here, and
     # independent of the BLAS (a fused multiply-add there would change the last bit on another machine).
-    return DecisionTerms(max(ticks, 1.0), force_sq, position_sq, d0 * w0 + d1 * w1 + d2 * w2)
+    stiffness = (k0 - m0) * w0 + (k1 - m1) * w1 + (k2 - m2) * w2
+    return DecisionTerms(max(st[tick.E_TICKS], 1.0), st[tick.E_FORCE_SQ], st[tick.E_POS_SQ], stiffness)
 
 
 def weighted_reward(terms: DecisionTerms, w: RewardWeights, stopped: bool) -> tuple[float, float, float, float]:

@@ -48,7 +48,7 @@ from vicbench.episode_record import RECORD_FIELDS, EpisodeRecord
 from vicbench.errors import ConfigError
 from vicbench.kernels import env_tick as tick
 from vicbench.kernels import impedance as imp
-from vicbench.kernels import mujoco_api
+from vicbench.kernels import mujoco_api, packed
 from vicbench.kernels.jit import announce_compile
 from vicbench.optimize import DampingModel
 from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
@@ -60,7 +60,7 @@ _NOISE_CHUNK = 1024
 ENV_KERNELS = (
     *(f"env_tick.{name}" for name in ("observe", "observation", "start_decision")),
     *(("env_tick.control_step",) if mujoco_api.AVAILABLE else ("env_tick.control",)),
-    *(("env_tick.run_ticks",) if mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None else ()),
+    *(("env_tick.run_packed",) if mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None else ()),
     "observer.momentum",
     "rigid_body.rigid_body_terms",
 )
@@ -200,6 +200,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._k_max = np.array(qp.k_max, dtype=np.float64)
         self._f_max = np.array(qp.F_max, dtype=np.float64)
         self._inv_k_range = 1.0 / np.maximum(self._k_max - self._k_min, 1e-9)
+        self._k_min_list = self._k_min.tolist()  # the reward's stiffness term, in Python floats
+        self._inv_k_range_list = self._inv_k_range.tolist()
         self.action_space = spaces.Box(self._k_min.copy(), self._k_max.copy(), shape=(3,), dtype=np.float64)
 
         self.loop = ClosedLoop(p.scene, p.controller)
@@ -373,13 +375,18 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 self._phase_of_tick, layout, plant.pad_limit_joints(), int(mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT),
                 plant.table_surface_site(), p.scene.table_height, self._table_offset, self._f_true, p.safety_stop,
             )  # fmt: skip
+            # run_ticks's episode-constant arguments as one pack (a 12-argument call; the pack holds them alive)
+            self._packed = packed.pack(
+                tick.RUN_TICKS_PACK, (*self._run_args, self._n_ref, self._max_ticks, *self._decision_args)
+            )
+            self._run_pack = self._packed.args()
         self._noise_left = 0
         self._stopped = False
         self._stop_time = math.nan
         self._stop_reason = ""
         self._clipped_actions = 0
         self._needs_reset = False
-        return self._observation(), self._info(False)
+        return self._observation(), self._info(False, self._st.item(tick.E_TANK))
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         n = self._decision_every
@@ -471,10 +478,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
                 self._refill_noise()
             batch = min(batch, self._noise_left)
             row = _NOISE_CHUNK - self._noise_left
-        tick.run_ticks(
-            *self._run_args, self._noise, row, k, i, batch, self._n_ref, self._max_ticks, result, action,
-            *self._decision_args, obs,
-        )  # fmt: skip
+        tick.run_packed(*self._run_pack, self._noise, row, k, i, batch, result, action, obs)
         ran, saturated, status, axis, _ = result.tolist()  # RT_TICKS, RT_SATURATED, RT_STATUS, RT_AXIS, RT_CLIP
         self._tick = i + ran
         if row >= 0:
@@ -559,8 +563,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Reward, termination and info of a decision whose ticks have run (the Gymnasium step's return);
         ``obs``: the observation buffer already written after them (else it is computed here)."""
-        st = self._st
-        terms = decision_terms(st, decision.k, self._k_min, self._inv_k_range)
+        st = self._st.tolist()
+        terms = decision_terms(st, decision.k.tolist(), self._k_min_list, self._inv_k_range_list)
         self.last_decision = terms
         stopped = self._stopped
         reward, force_term, pos_term, k_term = weighted_reward(terms, self._reward_weights, stopped)
@@ -569,7 +573,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         truncated = ended and not terminated
         if terminated or truncated:
             self._needs_reset = True
-        info = self._info(st[tick.E_SATURATED] != 0.0)
+        info = self._info(st[tick.E_SATURATED] != 0.0, st[tick.E_TANK])
         info["reward_force"] = -force_term
         info["reward_position"] = -pos_term
         info["reward_stiffness"] = -k_term
@@ -606,27 +610,26 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             buf = tick.observation(self._st, self._ref_mean, self._ref_std, j, i * self._dt, self._phase_float.item(j))
         return {key: buf[s] for key, s in self._obs_slices}
 
-    def _info(self, saturated: bool) -> dict[str, Any]:
+    def _info(self, saturated: bool, tank: float) -> dict[str, Any]:
         i = self._tick - 1
         if i < 0:
             contact_force, in_contact, active, table_lift = np.zeros(3), False, -1, 0.0
         else:
-            row = self._rec[i]
-            irow = self._rec_i[i]
-            contact_force = row[tick.R_FORCE_TRUE : tick.R_FORCE_TRUE + 3].copy()
+            contact_force = self._rec[i, tick.R_FORCE_TRUE : tick.R_FORCE_TRUE + 3].copy()
+            irow = self._rec_i[i].tolist()
             in_contact = irow[tick.RI_IN_CONTACT] != 0
-            active = irow.item(tick.RI_DISTURBANCE)
-            table_lift = row.item(tick.R_TABLE_LIFT)
+            active = irow[tick.RI_DISTURBANCE]
+            table_lift = self._rec.item(i, tick.R_TABLE_LIFT)
         return {
             "contact_force": contact_force,
-            "in_contact": bool(in_contact),
+            "in_contact": in_contact,
             "safety_stop": self._stopped,
             "stop_reason": self._stop_reason,
-            "torque_saturated": bool(saturated),
+            "torque_saturated": saturated,
             "disturbance_active": active >= 0,
             "disturbance": self.schedule.name(active),
             "table_lift": table_lift,
-            "tank_energy": self._st.item(tick.E_TANK),
+            "tank_energy": tank,
             "ticks": self._tick,
         }
 

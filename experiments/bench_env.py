@@ -17,10 +17,15 @@ kernel cache warm (``first_step_warm_s``, the median of ``--startup-repeats`` ru
 (``first_step_cold_s``, a new ``NUMBA_CACHE_DIR``), and ``vicbench teach`` + ``vicbench learn`` as in a
 fresh install (``teach_learn_s``: empty kernel cache, 3 demonstrations; ``--skip-teach`` leaves it out).
 
+For scale, ``null_step_us``: a Gymnasium step of the same observation (14 views of a fresh buffer) and info
+(15 keys) with no simulation behind it, through the wrappers ``gym.make`` adds, and ``null_step_ratio``, that
+against the ``env_step`` episode's raw ``mj_step``: the part of ``env_step_ratio`` the interface itself costs.
+
 Prints the machine (CPU model, cores) and ``os.getloadavg()`` before and after, a table with the goals, and
 ends with ``RESULT {json}`` (``env_step_ratio``, ``os_step_ratio``, ``decision20_per_tick_ratio``, their
 ``*_us`` per tick and ``*_mj_step_us``, ``first_step_warm_s``, ``first_step_cold_s``, ``teach_learn_s``,
-``loadavg_start``/``loadavg_end``). Absolute microseconds depend on the machine and its load: read the ratios.
+``null_step_us``, ``null_step_ratio``, ``loadavg_start``/``loadavg_end``).
+Absolute microseconds depend on the machine and its load: read the ratios.
 
     python experiments/bench_env.py [--block 200] [--seconds S] [--skip-teach] [--skip-startup]
 """
@@ -45,6 +50,8 @@ import mujoco
 import numpy as np
 
 import vicbench
+from vicbench.kernels.env_tick import OBS_LAYOUT as _OBS_LAYOUT
+from vicbench.kernels.env_tick import OBS_SIZE as _OBS_SIZE
 from vicbench.policies import make_policy
 
 GOALS = {
@@ -124,6 +131,54 @@ def episode_ratio(
     return {"ratio": env_s / raw_s, "us": env_s / ticks * 1e6, "mj_step_us": raw_s / ticks * 1e6, "ticks": ticks}
 
 
+class _NullEnv(gym.Env):
+    """The environment's interface without its simulation: what a Gymnasium step of this observation and info
+    costs in Python alone (a fresh 33-float buffer as the observation's 14 views, the 15-key info)."""
+
+    def __init__(self, like: gym.Env) -> None:
+        u = like.unwrapped
+        self.observation_space = u.observation_space
+        self.action_space = u.action_space
+        self._slices = tuple((key, slice(a, a + n)) for key, a, n in _OBS_LAYOUT)
+        self._size = _OBS_SIZE
+        self._force = np.zeros(3)
+        sample = u.observation_space.sample()  # a valid observation, so the checker has nothing to say
+        self._valid = np.concatenate(
+            [np.asarray(sample[key], dtype=np.float64).reshape(-1) for key, _, _ in _OBS_LAYOUT]
+        )
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        buf = self._valid.copy()
+        return {key: buf[s] for key, s in self._slices}
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
+        super().reset(seed=seed)
+        return self._obs(), {}
+
+    def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
+        k = action.copy()
+        info = {
+            "contact_force": self._force.copy(), "in_contact": True, "safety_stop": False, "stop_reason": "",
+            "torque_saturated": False, "disturbance_active": False, "disturbance": "", "table_lift": 0.0,
+            "tank_energy": 0.5, "ticks": 1, "reward_force": -0.1, "reward_position": -0.1,
+            "reward_stiffness": float(k[0]) * 0.0, "action_clipped": False, "clipped_actions": 0,
+        }  # fmt: skip
+        return self._obs(), -0.2, False, False, info
+
+
+def null_step_us(like: gym.Env, steps: int) -> float:
+    """us per step of :class:`_NullEnv` behind the wrappers ``gym.make`` adds (checker, order, time limit)."""
+    from gymnasium.wrappers import OrderEnforcing, PassiveEnvChecker, TimeLimit
+
+    env = TimeLimit(OrderEnforcing(PassiveEnvChecker(_NullEnv(like))), max_episode_steps=steps + 1)
+    env.reset(seed=0)
+    k = like.unwrapped.action_space.low.copy()
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(k)
+    return (time.perf_counter() - t0) / steps * 1e6
+
+
 def _child_env(cache_dir: str | None) -> dict[str, str]:
     env = dict(os.environ)
     root = str(Path(vicbench.__file__).resolve().parent.parent)
@@ -179,6 +234,7 @@ def main() -> None:
     env = gym.make(env_id)
     k = env.unwrapped.action_space.low.copy()
     figures = {"env_step": episode_ratio(env, lambda _obs: k, args.block, 1, args.seconds)}
+    null_us = null_step_us(env, figures["env_step"]["ticks"])
     env.close()
     env = gym.make(env_id)
     policy = make_policy("OS", env)
@@ -193,6 +249,8 @@ def main() -> None:
         result[f"{name}_us"] = round(f["us"], 2)
         result[f"{name}_mj_step_us"] = round(f["mj_step_us"], 2)
         result[f"{name}_ticks"] = int(f["ticks"])
+    result["null_step_us"] = round(null_us, 2)
+    result["null_step_ratio"] = round(null_us / figures["env_step"]["mj_step_us"], 3)
     load_end = os.getloadavg()
     result["loadavg_start"] = [round(v, 2) for v in load_start]
     result["loadavg_end"] = [round(v, 2) for v in load_end]
@@ -209,6 +267,10 @@ def main() -> None:
         print(f"{label:52s} {value:8.2f}{unit} {goal:>9s}  {'yes' if met else 'NO'}")
     for name, f in figures.items():
         print(f"  {name}: {f['us']:.1f} us/tick against raw mj_step {f['mj_step_us']:.1f} us/tick, {f['ticks']} ticks")
+    print(
+        f"  the interface alone (the same observation and info, no simulation, gym.make's wrappers): "
+        f"{null_us:.1f} us/step = {result['null_step_ratio']:.2f}x raw mj_step"
+    )
     print(f"load average at end (1, 5, 15 min): {load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f}")
     print("RESULT " + json.dumps(result))
 

@@ -266,3 +266,51 @@ def test_a_safety_stop_inside_the_compiled_loop_is_the_per_tick_paths():
     assert info_fast["ticks"] == info_slow["ticks"]
     for name in ("force_true", "force_est", "pos", "tank_energy"):
         assert np.array_equal(getattr(fast, name), getattr(slow, name)), name
+
+
+def test_the_run_pack_is_run_ticks_signature_and_its_accessors_read_the_same_memory():
+    """``RUN_TICKS_PACK`` names run_ticks's episode-constant parameters in its order (``run_packed`` passes
+    entry ``i`` to parameter ``i``); ``pack`` refuses a value of the wrong kind, and the accessors see the
+    packed arrays themselves (a write through one shows in the original)."""
+    import inspect
+
+    import numba
+
+    from vicbench.kernels import env_tick as tick
+    from vicbench.kernels import packed
+
+    per_call = {"noise", "noise_row", "k", "i0", "n", "result", "a", "obs"}
+    params = [p for p in inspect.signature(tick.run_ticks.py_func).parameters if p not in per_call]
+    assert [entry[0] for entry in tick.RUN_TICKS_PACK] == params
+    packed_params = list(inspect.signature(tick.run_packed.py_func).parameters)
+    assert packed_params == ["addr", "shape", "ints", "floats", *[p for p in inspect.signature(
+        tick.run_ticks.py_func).parameters if p in per_call]]  # fmt: skip
+
+    schema = (("a", "f8", 2), ("b", "i8", 1), ("c", "int"), ("d", "float"), ("e", "bool"), ("f", "f8", 3))
+    a = np.arange(6.0).reshape(2, 3)
+    b = np.arange(4, dtype=np.int64)
+    f = np.zeros((2, 2, 2))
+    p = packed.pack(schema, (a, b, 7, 2.5, True, f))
+
+    @numba.njit(cache=False)
+    def touch(addr, shape, ints, floats):
+        x = packed.f64_2(addr, shape, 0)
+        y = packed.i64_1(addr, shape, 1)
+        z = packed.f64_3(addr, shape, 5)
+        x[1, 2] = -1.0
+        y[3] = 99
+        z[1, 1, 1] = float(ints[2]) + floats[3] + ints[4]
+        return x.shape[0] * 10 + x.shape[1]
+
+    assert touch(*p.args()) == 23
+    assert a[1, 2] == -1.0 and b[3] == 99 and f[1, 1, 1] == 10.5
+    with pytest.raises(ValueError, match="a must be a f8 2-D array"):
+        packed.pack(schema, (a.astype(np.float32), b, 7, 2.5, True, f))
+    with pytest.raises(ValueError, match="must be C-contiguous"):
+        packed.pack(schema, (np.zeros((3, 4))[:, ::2], b, 7, 2.5, True, f))
+    with pytest.raises(ValueError, match="c must be an integer"):
+        packed.pack(schema, (a, b, 7.0, 2.5, True, f))
+    with pytest.raises(ValueError, match="e must be a bool"):
+        packed.pack(schema, (a, b, 7, 2.5, 1, f))
+    with pytest.raises(ValueError, match="5 values for a schema of 6"):
+        packed.pack(schema, (a, b, 7, 2.5, True))

@@ -41,5 +41,6 @@ ORACLES: dict[str, tuple[str, ...]] = {
     "plant": ("vicbench/robot/plant.py",),
     "rigid_body": ("pinocchio",),
     "scratch": ("numpy",),
+    "packed": ("numpy",),
 }
 """Kernel module -> its oracles: twin files of this repository (named after the kernel) or outside libraries."""

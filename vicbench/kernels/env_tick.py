@@ -24,6 +24,7 @@ from vicbench.kernels import mujoco_api as api
 from vicbench.kernels.foam import FS_FORCE
 from vicbench.kernels.jit import kernel
 from vicbench.kernels.observer import S_WRENCH, observer_update
+from vicbench.kernels.packed import f64_1, f64_2, f64_3, i64_1, i64_2
 from vicbench.kernels.plant import physics_step
 from vicbench.kernels.rigid_body import rigid_body_terms
 from vicbench.kernels.scratch import empty1
@@ -651,3 +652,168 @@ def run_ticks(
         i = i0 + result[RT_TICKS]
         j = i if i < n_ref else n_ref - 1
         fill_observation(st, ref, ref_std, j, i * dt, phases_f[j], obs)
+
+
+RUN_TICKS_PACK: tuple[tuple[str, ...], ...] = (
+    ("m", "f8", 2),
+    ("nle", "f8", 1),
+    ("g", "f8", 1),
+    ("j_world", "f8", 2),
+    ("rot_joint", "f8", 2),
+    ("pos_joint", "f8", 1),
+    ("q", "f8", 1),
+    ("qd", "f8", 1),
+    ("ref", "f8", 2),
+    ("rot_d", "f8", 2),
+    ("par", "f8", 1),
+    ("gains", "f8", 1),
+    ("base_vel", "f8", 1),
+    ("out", "f8", 1),
+    ("ctrl", "f8", 1),
+    ("act", "i8", 1),
+    ("st", "f8", 1),
+    ("ep", "f8", 1),
+    ("model", "int"),
+    ("data", "int"),
+    ("site_xpos", "f8", 2),
+    ("qpos", "f8", 1),
+    ("qvel", "f8", 1),
+    ("qfrc_applied", "f8", 1),
+    ("pair_friction", "f8", 2),
+    ("foam_par", "f8", 1),
+    ("foam_state", "f8", 1),
+    ("plant_par", "f8", 1),
+    ("plant_state", "f8", 1),
+    ("buf", "f8", 1),
+    ("jtype", "i8", 1),
+    ("axis", "f8", 2),
+    ("parent", "i8", 1),
+    ("place_rot", "f8", 3),
+    ("place_pos", "f8", 2),
+    ("mass", "f8", 1),
+    ("lever", "f8", 2),
+    ("inertia", "f8", 3),
+    ("gravity", "f8", 1),
+    ("joint_rots", "f8", 3),
+    ("joint_trans", "f8", 2),
+    ("ct_qd", "f8", 1),
+    ("frame", "f8", 1),
+    ("obs_state", "f8", 1),
+    ("tcp", "f8", 1),
+    ("rec", "f8", 2),
+    ("rec_i", "i8", 2),
+    ("phases", "i8", 1),
+    ("layout", "i8", 1),
+    ("pad_joints", "i8", 1),
+    ("limit_type", "int"),
+    ("table_site", "int"),
+    ("table_height", "float"),
+    ("table_offset", "float"),
+    ("f_true", "f8", 1),
+    ("safety_stop", "bool"),
+    ("n_ref", "int"),
+    ("max_ticks", "int"),
+    ("k_min", "f8", 1),
+    ("k_max", "f8", 1),
+    ("applied_damping", "bool"),
+    ("two_zeta", "float"),
+    ("ref_std", "f8", 2),
+    ("phases_f", "f8", 1),
+    ("dt", "float"),
+)
+"""The arguments of :func:`run_ticks` that stay the same for an episode, in its order, as
+:func:`vicbench.kernels.packed.pack` packs them for :func:`run_packed` (a test holds it to the signature)."""
+
+
+@kernel
+def run_packed(
+    addr: np.ndarray,
+    shape: np.ndarray,
+    ints: np.ndarray,
+    floats: np.ndarray,
+    noise: np.ndarray,
+    noise_row: int,
+    k: np.ndarray,
+    i0: int,
+    n: int,
+    result: np.ndarray,
+    a: np.ndarray,
+    obs: np.ndarray,
+) -> None:
+    """:func:`run_ticks` with its episode-constant arguments packed (:data:`RUN_TICKS_PACK`, entry ``i`` at
+    index ``i`` of ``addr`` / ``shape`` / ``ints`` / ``floats``): a call of 12 arguments instead of 73."""
+    run_ticks(
+        f64_2(addr, shape, 0),  # m
+        f64_1(addr, shape, 1),  # nle
+        f64_1(addr, shape, 2),  # g
+        f64_2(addr, shape, 3),  # j_world
+        f64_2(addr, shape, 4),  # rot_joint
+        f64_1(addr, shape, 5),  # pos_joint
+        f64_1(addr, shape, 6),  # q
+        f64_1(addr, shape, 7),  # qd
+        f64_2(addr, shape, 8),  # ref
+        f64_2(addr, shape, 9),  # rot_d
+        f64_1(addr, shape, 10),  # par
+        f64_1(addr, shape, 11),  # gains
+        f64_1(addr, shape, 12),  # base_vel
+        f64_1(addr, shape, 13),  # out
+        f64_1(addr, shape, 14),  # ctrl
+        i64_1(addr, shape, 15),  # act
+        f64_1(addr, shape, 16),  # st
+        f64_1(addr, shape, 17),  # ep
+        ints[18],  # model
+        ints[19],  # data
+        f64_2(addr, shape, 20),  # site_xpos
+        f64_1(addr, shape, 21),  # qpos
+        f64_1(addr, shape, 22),  # qvel
+        f64_1(addr, shape, 23),  # qfrc_applied
+        f64_2(addr, shape, 24),  # pair_friction
+        f64_1(addr, shape, 25),  # foam_par
+        f64_1(addr, shape, 26),  # foam_state
+        f64_1(addr, shape, 27),  # plant_par
+        f64_1(addr, shape, 28),  # plant_state
+        f64_1(addr, shape, 29),  # buf
+        i64_1(addr, shape, 30),  # jtype
+        f64_2(addr, shape, 31),  # axis
+        i64_1(addr, shape, 32),  # parent
+        f64_3(addr, shape, 33),  # place_rot
+        f64_2(addr, shape, 34),  # place_pos
+        f64_1(addr, shape, 35),  # mass
+        f64_2(addr, shape, 36),  # lever
+        f64_3(addr, shape, 37),  # inertia
+        f64_1(addr, shape, 38),  # gravity
+        f64_3(addr, shape, 39),  # joint_rots
+        f64_2(addr, shape, 40),  # joint_trans
+        f64_1(addr, shape, 41),  # ct_qd
+        f64_1(addr, shape, 42),  # frame
+        f64_1(addr, shape, 43),  # obs_state
+        f64_1(addr, shape, 44),  # tcp
+        f64_2(addr, shape, 45),  # rec
+        i64_2(addr, shape, 46),  # rec_i
+        i64_1(addr, shape, 47),  # phases
+        i64_1(addr, shape, 48),  # layout
+        i64_1(addr, shape, 49),  # pad_joints
+        ints[50],  # limit_type
+        ints[51],  # table_site
+        floats[52],  # table_height
+        floats[53],  # table_offset
+        f64_1(addr, shape, 54),  # f_true
+        ints[55] != 0,  # safety_stop
+        noise,
+        noise_row,
+        k,
+        i0,
+        n,
+        ints[56],  # n_ref
+        ints[57],  # max_ticks
+        result,
+        a,
+        f64_1(addr, shape, 58),  # k_min
+        f64_1(addr, shape, 59),  # k_max
+        ints[60] != 0,  # applied_damping
+        floats[61],  # two_zeta
+        f64_2(addr, shape, 62),  # ref_std
+        f64_1(addr, shape, 63),  # phases_f
+        floats[64],  # dt
+        obs,
+    )
