@@ -206,6 +206,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
         self.loop = ClosedLoop(p.scene, p.controller)
         self._data = self.loop.plant.data  # the plant's MjData, one for its lifetime
+        self._controller = self.loop.controller
+        self._views = self._controller.views
         terms = self.loop.controller.terms
         self.observer = MomentumObserver(terms.model, p.observer_gain, views=self.loop.controller.views)
         traj = self.reference.trajectory
@@ -390,7 +392,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         n = self._decision_every
-        if type(action) is np.ndarray and action.dtype == _F64 and action.shape == (3,) and self._undisturbed_for(n):
+        if type(action) is np.ndarray and action.dtype is _F64 and action.shape == (3,) and self._undisturbed_for(n):
             # The whole decision in one compiled call: clip and start, its ticks, the observation after them.
             # The action is copied into k (clipped there in place): always the array type compiled for, whatever
             # the caller's array (read-only, strided).
@@ -412,7 +414,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self._run_args is None or self._needs_reset:
             return False
         schedule = self.schedule
-        if self._tick + n > schedule.next_change or schedule.active or self.loop.controller.blending:
+        if self._tick + n > schedule.next_change or schedule.active or self._controller.blending:
             return False
         if self._data.time != self._evaluated_at:
             return False
@@ -471,7 +473,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         """Up to ``batch`` undisturbed ticks in one call of :func:`~vicbench.kernels.env_tick.run_ticks`; the
         ticks run. With ``action`` the call starts the decision (clipped into ``k``; ``RT_CLIP`` says how), with
         ``obs`` it writes the observation after the ticks."""
-        ctrl, result, i = self.loop.controller, self._run_result, self._tick
+        ctrl, result, i = self._controller, self._run_result, self._tick
         row = -1
         if self._noisy:
             if self._noise_left == 0:
@@ -485,7 +487,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             self._noise_left -= ran
         if saturated:
             ctrl.saturation_count += saturated
-        ctrl.views.invalidate()  # the loop rewrote the views in place: their cache key is stale
+        self._views.invalidate()  # the loop rewrote the views in place: their cache key is stale
         self._evaluated_at = self._data.time
         if status:
             ctrl.raise_failure(status)
@@ -615,7 +617,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if i < 0:
             contact_force, in_contact, active, table_lift = np.zeros(3), False, -1, 0.0
         else:
-            contact_force = self._rec[i, tick.R_FORCE_TRUE : tick.R_FORCE_TRUE + 3].copy()
+            contact_force = self._f_true.copy()  # the last tick's, as its record row (R_FORCE_TRUE) holds it
             irow = self._rec_i[i].tolist()
             in_contact = irow[tick.RI_IN_CONTACT] != 0
             active = irow[tick.RI_DISTURBANCE]

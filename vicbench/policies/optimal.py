@@ -32,6 +32,7 @@ from vicbench.policies.protocol import Observation, StiffnessPolicyBase, Tunable
 __all__ = ["OS_TUNABLE_PARAMETERS", "OptimalStiffness"]
 
 _PAPER = StiffnessQPParams()
+_OPTIMAL = SolveStatus.OPTIMAL
 
 
 def _os_tunables() -> tuple[TunableParameter, ...]:
@@ -168,7 +169,10 @@ class OptimalStiffness(StiffnessPolicyBase):
 
     def act(self, obs: Observation) -> np.ndarray:
         """Solve the QP for this observation and return ``k`` [N/m], shape (3,)."""
-        tank = float(np.asarray(obs["tank_energy"], dtype=np.float64).reshape(-1)[0])
+        t = obs["tank_energy"]
+        tank = (
+            t.item() if type(t) is np.ndarray and t.size == 1 else float(np.asarray(t, dtype=np.float64).reshape(-1)[0])
+        )
         k_prev = obs["stiffness_prev"]
         applied = self.damping is DampingModel.APPLIED
         damping_force = np.asarray(obs["damping_force_prev"], dtype=np.float64) if applied else None
@@ -178,9 +182,12 @@ class OptimalStiffness(StiffnessPolicyBase):
         self.last_result = res
         c = self._counts
         c["decisions"] += 1
-        c["tank_active"] += bool(res.tank_active)
-        c["tank_depleted"] += res.status == SolveStatus.TANK_DEPLETED
-        c["infeasible"] += res.status == SolveStatus.INFEASIBLE_RELAXED
+        if res.tank_active:
+            c["tank_active"] += 1
+        status = res.status
+        if status is not _OPTIMAL:
+            c["tank_depleted"] += status == SolveStatus.TANK_DEPLETED
+            c["infeasible"] += status == SolveStatus.INFEASIBLE_RELAXED
         k = np.array(res.k, dtype=np.float64)
         if self.guard is not None:
             if damping_force is None:
