@@ -20,7 +20,6 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 from vicbench.envs.params import RewardWeights
-from vicbench.kernels import env_tick as tick
 
 __all__ = ["DecisionTerms", "decision_terms", "weighted_reward"]
 
@@ -47,17 +46,23 @@ class DecisionTerms(NamedTuple):
 
 
 def decision_terms(
-    st: Sequence[float], k: Sequence[float], k_min: Sequence[float], inv_k_range: Sequence[float]
+    ticks: float,
+    force_sq: float,
+    position_sq: float,
+    k: Sequence[float],
+    k_min: Sequence[float],
+    inv_k_range: Sequence[float],
 ) -> DecisionTerms:
-    """The terms of the decision whose ticks have run: ``st`` the environment's running state (``E_*``) as
-    Python floats, ``k`` the applied stiffness, ``k_min`` and ``1 / (k_max - k_min)`` per axis."""
+    """The terms of the decision whose ticks have run: its reward sums from the environment's running state
+    (``E_TICKS``, ``E_FORCE_SQ``, ``E_POS_SQ``), ``k`` the applied stiffness, ``k_min`` and
+    ``1 / (k_max - k_min)`` per axis (Python floats)."""
     k0, k1, k2 = k
     m0, m1, m2 = k_min
     w0, w1, w2 = inv_k_range
     # The dot product summed left to right in Python floats: the same bits as np.dot's three terms here, and
     # independent of the BLAS (a fused multiply-add there would change the last bit on another machine).
     stiffness = (k0 - m0) * w0 + (k1 - m1) * w1 + (k2 - m2) * w2
-    return DecisionTerms(max(st[tick.E_TICKS], 1.0), st[tick.E_FORCE_SQ], st[tick.E_POS_SQ], stiffness)
+    return DecisionTerms(max(ticks, 1.0), force_sq, position_sq, stiffness)
 
 
 def weighted_reward(terms: DecisionTerms, w: RewardWeights, stopped: bool) -> tuple[float, float, float, float]:

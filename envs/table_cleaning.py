@@ -296,6 +296,9 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._noise = np.zeros((1, 7))  # replaced by the first chunk of a noisy episode
         self._run_result = np.zeros(tick.RT_SIZE, dtype=np.int64)
         assert (tick.RT_TICKS, tick.RT_SATURATED, tick.RT_STATUS, tick.RT_AXIS, tick.RT_CLIP) == (0, 1, 2, 3, 4)
+        assert (tick.E_HUMAN, tick.E_TICKS, tick.E_FORCE_SQ, tick.E_POS_SQ, tick.E_SATURATED) == tuple(
+            tick.E_TANK + c for c in (1, 4, 5, 6, 7)
+        )  # end_decision reads them as one slice
         self._noisy = p.torque_noise > 0.0
 
         self._dt = p.dt
@@ -399,7 +402,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             k = action.copy()
             obs = np.empty(tick.OBS_SIZE)
             self._run_compiled(k, n, k, obs)
-            code = self._run_result.item(tick.RT_CLIP)
+            code = self._clip_code
             if code < 0:
                 raise ConfigError(f"action: stiffness must be finite, got {action.tolist()}")
             self._clipped_actions += code
@@ -481,7 +484,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             batch = min(batch, self._noise_left)
             row = _NOISE_CHUNK - self._noise_left
         tick.run_packed(*self._run_pack, self._noise, row, k, i, batch, result, action, obs)
-        ran, saturated, status, axis, _ = result.tolist()  # RT_TICKS, RT_SATURATED, RT_STATUS, RT_AXIS, RT_CLIP
+        ran, saturated, status, axis, self._clip_code = result.tolist()  # RT_TICKS, _SATURATED, _STATUS, _AXIS, _CLIP
         self._tick = i + ran
         if row >= 0:
             self._noise_left -= ran
@@ -565,8 +568,9 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Reward, termination and info of a decision whose ticks have run (the Gymnasium step's return);
         ``obs``: the observation buffer already written after them (else it is computed here)."""
-        st = self._st.tolist()
-        terms = decision_terms(st, decision.k.tolist(), self._k_min_list, self._inv_k_range_list)
+        # E_TANK, E_HUMAN (3), E_TICKS, E_FORCE_SQ, E_POS_SQ, E_SATURATED
+        tank, _, _, _, ticks, force_sq, pos_sq, saturated = self._st[tick.E_TANK : tick.E_SATURATED + 1].tolist()
+        terms = decision_terms(ticks, force_sq, pos_sq, decision.k.tolist(), self._k_min_list, self._inv_k_range_list)
         self.last_decision = terms
         stopped = self._stopped
         reward, force_term, pos_term, k_term = weighted_reward(terms, self._reward_weights, stopped)
@@ -575,12 +579,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         truncated = ended and not terminated
         if terminated or truncated:
             self._needs_reset = True
-        info = self._info(st[tick.E_SATURATED] != 0.0, st[tick.E_TANK])
-        info["reward_force"] = -force_term
-        info["reward_position"] = -pos_term
-        info["reward_stiffness"] = -k_term
-        info["action_clipped"] = decision.clipped
-        info["clipped_actions"] = self._clipped_actions
+        info = self._info(saturated != 0.0, tank, (-force_term, -pos_term, -k_term, decision.clipped))
         return self._observation(obs), reward, terminated, truncated, info
 
     # -- disturbances ------------------------------------------------------------
@@ -612,7 +611,11 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             buf = tick.observation(self._st, self._ref_mean, self._ref_std, j, i * self._dt, self._phase_float.item(j))
         return {key: buf[s] for key, s in self._obs_slices}
 
-    def _info(self, saturated: bool, tank: float) -> dict[str, Any]:
+    def _info(
+        self, saturated: bool, tank: float, decision: tuple[float, float, float, bool] | None = None
+    ) -> dict[str, Any]:
+        """The info of reset (``decision`` None) or of a step: then ``decision`` = the weighted reward terms
+        (force, position, stiffness) and whether the action was clipped (one dict, built in one go)."""
         i = self._tick - 1
         if i < 0:
             contact_force, in_contact, active, table_lift = np.zeros(3), False, -1, 0.0
@@ -622,6 +625,21 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             in_contact = irow[tick.RI_IN_CONTACT] != 0
             active = irow[tick.RI_DISTURBANCE]
             table_lift = self._rec.item(i, tick.R_TABLE_LIFT)
+        disturbance = self.schedule.name(active) if active >= 0 else ""
+        if decision is None:
+            return {
+                "contact_force": contact_force,
+                "in_contact": in_contact,
+                "safety_stop": self._stopped,
+                "stop_reason": self._stop_reason,
+                "torque_saturated": saturated,
+                "disturbance_active": active >= 0,
+                "disturbance": disturbance,
+                "table_lift": table_lift,
+                "tank_energy": tank,
+                "ticks": self._tick,
+            }
+        reward_force, reward_position, reward_stiffness, clipped = decision
         return {
             "contact_force": contact_force,
             "in_contact": in_contact,
@@ -629,10 +647,15 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "stop_reason": self._stop_reason,
             "torque_saturated": saturated,
             "disturbance_active": active >= 0,
-            "disturbance": self.schedule.name(active),
+            "disturbance": disturbance,
             "table_lift": table_lift,
             "tank_energy": tank,
             "ticks": self._tick,
+            "reward_force": reward_force,
+            "reward_position": reward_position,
+            "reward_stiffness": reward_stiffness,
+            "action_clipped": clipped,
+            "clipped_actions": self._clipped_actions,
         }
 
     # -- episode record ----------------------------------------------------------

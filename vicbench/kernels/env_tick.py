@@ -606,7 +606,9 @@ def run_ticks(
     observation after the last tick run (:func:`fill_observation`; ``ref_std``, the phases as floats, ``dt``).
     Empty ``a`` / ``obs``: neither.
     """
-    zero = np.zeros(7)
+    zero = empty1(7)  # the sensor noise of a noiseless tick
+    for c in range(7):
+        zero[c] = 0.0
     result[RT_TICKS] = 0
     result[RT_SATURATED] = 0
     result[RT_STATUS] = 0
