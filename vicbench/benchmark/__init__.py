@@ -21,7 +21,7 @@ What a user calls is exported here; the modules hold the rest:
 * :mod:`~vicbench.benchmark.report` - :func:`write_report` from saved files, the recorded package versions.
 * :mod:`~vicbench.benchmark.environments` - env id resolution; :mod:`~vicbench.benchmark.progress`.
 * :mod:`~vicbench.benchmark.backends` - where episodes execute: the serial loop and the local process pool
-  (``LocalBackend``, over :mod:`~vicbench.benchmark.worker_pool`), ``RayBackend``, ``make_backend``.
+  (``LocalBackend``, over :mod:`~vicbench.worker_pool`), ``RayBackend``, ``make_backend``.
 * :mod:`~vicbench.benchmark.run_folder` - guarding, locking, comparing and extending a run folder.
 * :mod:`~vicbench.benchmark.sweep` - parameter sweeps: ``config`` (:func:`load_sweep`), ``plan`` (expansion),
   ``run`` (:func:`run_sweep`), ``report`` (grouped results).

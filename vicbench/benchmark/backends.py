@@ -1,7 +1,7 @@
 """Execution backends: where the episodes of a run execute, behind one interface.
 
 * :class:`LocalBackend` (``--backend local``, the default): in-process for
-  one worker, else a :class:`~vicbench.benchmark.worker_pool.LocalProcessPool`
+  one worker, else a :class:`~vicbench.worker_pool.LocalProcessPool`
   (one task per process, a dead process costs only its task, retried once).
 * :class:`RayBackend` (``--backend ray``): one Ray task per episode, on a
   running cluster (``address="ray://head:10001"``, ``"auto"`` or
@@ -44,9 +44,9 @@ from typing import Any, ClassVar, Protocol
 from vicbench.benchmark.episode import EpisodeOutcome, empty_row, run_episode
 from vicbench.benchmark.episode_task import EpisodeTask
 from vicbench.benchmark.store import save_episode
-from vicbench.benchmark.worker_pool import LocalProcessPool
 from vicbench.errors import ConfigError, VicbenchError
 from vicbench.validation import check_count
+from vicbench.worker_pool import LocalProcessPool
 
 __all__ = [
     "BACKENDS",

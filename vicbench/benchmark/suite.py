@@ -181,7 +181,7 @@ class SuiteConfig:
             (``"module:Namespace/Id-v0"`` imports ``module`` first, as ``gym.make`` does).
         workers: local worker processes (1 = in-process).
         start_method: one of :data:`START_METHODS`, kept for compatibility: every worker is a fresh
-            interpreter (see :mod:`vicbench.benchmark.worker_pool`), as with ``spawn``.
+            interpreter (see :mod:`vicbench.worker_pool`), as with ``spawn``.
         max_decisions: safety cap on decisions per episode (``None``: until the env ends it).
         figures: render the figures after the run.
         max_episodes: most episodes the suite (or a sweep over it) may expand to (:data:`MAX_EPISODES`);

@@ -172,7 +172,7 @@ def teach(
 
 def demonstration_job(k: int, seed: int, config: TeachingConfig | None) -> dict[str, Demonstration]:
     """Demonstration ``k`` (seed ``seed + k``) in a worker process: a
-    :class:`~vicbench.benchmark.worker_pool.LocalProcessPool` job."""
+    :class:`~vicbench.worker_pool.LocalProcessPool` job."""
     return {"demo": record_demonstration(seed + k, config)}
 
 
@@ -183,7 +183,7 @@ def _record_in_processes(
     progress: Callable[[int, int, int, int], None] | None,
     workers: int,
 ) -> list[Demonstration]:
-    from vicbench.benchmark.worker_pool import LocalProcessPool
+    from vicbench.worker_pool import LocalProcessPool
 
     done: dict[int, Demonstration] = {}
 

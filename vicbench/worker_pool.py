@@ -148,7 +148,7 @@ class LocalProcessPool:
         # The parent-death signal is armed before anything is imported (importing vicbench takes seconds).
         code = (
             f"{_ARM_DEATH_SIGNAL}\n"
-            "from vicbench.benchmark.worker_pool import _worker_main\n"
+            "from vicbench.worker_pool import _worker_main\n"
             f"_worker_main({to_child_r}, {to_parent_w}, {os.getpid()})"
         )
         try:
