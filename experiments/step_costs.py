@@ -83,24 +83,26 @@ def unpacked_args(u: object) -> tuple:
 
 
 def call_cost(u: object, repeats: int, packed: bool, flush: np.ndarray | None) -> float:
-    """us per zero-tick call, the caches flushed before each (``flush`` read) or not."""
+    """us per zero-tick call, the caches flushed before each (``flush`` read) or not; the arguments are built
+    once, outside the timed call."""
     k = u.action_space.low.copy()
     pc = time.perf_counter_ns
-    if not packed:
-        args = unpacked_args(u)
-        names = [p for p in inspect.signature(tick.run_ticks.py_func).parameters]
+    if packed:
+        call_args = (*u._run_pack, u._noise, -1, k, u._tick, 0, u._run_result, _NONE, _NONE)
+        fn = tick.run_packed
+    else:
+        per_call = {"noise": u._noise, "noise_row": -1, "k": k, "i0": u._tick, "n": 0,
+                    "result": u._run_result, "a": _NONE, "obs": _NONE}  # fmt: skip
+        it = iter(unpacked_args(u))
+        names = inspect.signature(tick.run_ticks.py_func).parameters
+        call_args = tuple(per_call[p] if p in per_call else next(it) for p in names)
+        fn = tick.run_ticks
     total = 0
     for _ in range(repeats):
         if flush is not None:
             flush.sum()
         t = pc()
-        if packed:
-            tick.run_packed(*u._run_pack, u._noise, -1, k, u._tick, 0, u._run_result, _NONE, _NONE)
-        else:
-            per_call = {"noise": u._noise, "noise_row": -1, "k": k, "i0": u._tick, "n": 0,
-                        "result": u._run_result, "a": _NONE, "obs": _NONE}  # fmt: skip
-            it = iter(args)
-            tick.run_ticks(*[per_call[p] if p in per_call else next(it) for p in names])
+        fn(*call_args)
         total += pc() - t
     return total / repeats / 1e3
 
