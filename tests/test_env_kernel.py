@@ -294,9 +294,9 @@ def test_the_run_pack_is_run_ticks_signature_and_its_accessors_read_the_same_mem
 
     @numba.njit(cache=False)
     def touch(addr, shape, ints, floats):
-        x = packed.f64_2(addr, shape, 0)
-        y = packed.i64_1(addr, shape, 1)
-        z = packed.f64_3(addr, shape, 5)
+        x = packed.f64_2(addr[0], shape[0])
+        y = packed.i64_1(addr[1], shape[1])
+        z = packed.f64_3(addr[5], shape[5])
         x[1, 2] = -1.0
         y[3] = 99
         z[1, 1, 1] = float(ints[2]) + floats[3] + ints[4]

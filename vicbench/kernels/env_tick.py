@@ -745,61 +745,61 @@ def run_packed(
     """:func:`run_ticks` with its episode-constant arguments packed (:data:`RUN_TICKS_PACK`, entry ``i`` at
     index ``i`` of ``addr`` / ``shape`` / ``ints`` / ``floats``): a call of 12 arguments instead of 73."""
     run_ticks(
-        f64_2(addr, shape, 0),  # m
-        f64_1(addr, shape, 1),  # nle
-        f64_1(addr, shape, 2),  # g
-        f64_2(addr, shape, 3),  # j_world
-        f64_2(addr, shape, 4),  # rot_joint
-        f64_1(addr, shape, 5),  # pos_joint
-        f64_1(addr, shape, 6),  # q
-        f64_1(addr, shape, 7),  # qd
-        f64_2(addr, shape, 8),  # ref
-        f64_2(addr, shape, 9),  # rot_d
-        f64_1(addr, shape, 10),  # par
-        f64_1(addr, shape, 11),  # gains
-        f64_1(addr, shape, 12),  # base_vel
-        f64_1(addr, shape, 13),  # out
-        f64_1(addr, shape, 14),  # ctrl
-        i64_1(addr, shape, 15),  # act
-        f64_1(addr, shape, 16),  # st
-        f64_1(addr, shape, 17),  # ep
+        f64_2(addr[0], shape[0]),  # m
+        f64_1(addr[1], shape[1]),  # nle
+        f64_1(addr[2], shape[2]),  # g
+        f64_2(addr[3], shape[3]),  # j_world
+        f64_2(addr[4], shape[4]),  # rot_joint
+        f64_1(addr[5], shape[5]),  # pos_joint
+        f64_1(addr[6], shape[6]),  # q
+        f64_1(addr[7], shape[7]),  # qd
+        f64_2(addr[8], shape[8]),  # ref
+        f64_2(addr[9], shape[9]),  # rot_d
+        f64_1(addr[10], shape[10]),  # par
+        f64_1(addr[11], shape[11]),  # gains
+        f64_1(addr[12], shape[12]),  # base_vel
+        f64_1(addr[13], shape[13]),  # out
+        f64_1(addr[14], shape[14]),  # ctrl
+        i64_1(addr[15], shape[15]),  # act
+        f64_1(addr[16], shape[16]),  # st
+        f64_1(addr[17], shape[17]),  # ep
         ints[18],  # model
         ints[19],  # data
-        f64_2(addr, shape, 20),  # site_xpos
-        f64_1(addr, shape, 21),  # qpos
-        f64_1(addr, shape, 22),  # qvel
-        f64_1(addr, shape, 23),  # qfrc_applied
-        f64_2(addr, shape, 24),  # pair_friction
-        f64_1(addr, shape, 25),  # foam_par
-        f64_1(addr, shape, 26),  # foam_state
-        f64_1(addr, shape, 27),  # plant_par
-        f64_1(addr, shape, 28),  # plant_state
-        f64_1(addr, shape, 29),  # buf
-        i64_1(addr, shape, 30),  # jtype
-        f64_2(addr, shape, 31),  # axis
-        i64_1(addr, shape, 32),  # parent
-        f64_3(addr, shape, 33),  # place_rot
-        f64_2(addr, shape, 34),  # place_pos
-        f64_1(addr, shape, 35),  # mass
-        f64_2(addr, shape, 36),  # lever
-        f64_3(addr, shape, 37),  # inertia
-        f64_1(addr, shape, 38),  # gravity
-        f64_3(addr, shape, 39),  # joint_rots
-        f64_2(addr, shape, 40),  # joint_trans
-        f64_1(addr, shape, 41),  # ct_qd
-        f64_1(addr, shape, 42),  # frame
-        f64_1(addr, shape, 43),  # obs_state
-        f64_1(addr, shape, 44),  # tcp
-        f64_2(addr, shape, 45),  # rec
-        i64_2(addr, shape, 46),  # rec_i
-        i64_1(addr, shape, 47),  # phases
-        i64_1(addr, shape, 48),  # layout
-        i64_1(addr, shape, 49),  # pad_joints
+        f64_2(addr[20], shape[20]),  # site_xpos
+        f64_1(addr[21], shape[21]),  # qpos
+        f64_1(addr[22], shape[22]),  # qvel
+        f64_1(addr[23], shape[23]),  # qfrc_applied
+        f64_2(addr[24], shape[24]),  # pair_friction
+        f64_1(addr[25], shape[25]),  # foam_par
+        f64_1(addr[26], shape[26]),  # foam_state
+        f64_1(addr[27], shape[27]),  # plant_par
+        f64_1(addr[28], shape[28]),  # plant_state
+        f64_1(addr[29], shape[29]),  # buf
+        i64_1(addr[30], shape[30]),  # jtype
+        f64_2(addr[31], shape[31]),  # axis
+        i64_1(addr[32], shape[32]),  # parent
+        f64_3(addr[33], shape[33]),  # place_rot
+        f64_2(addr[34], shape[34]),  # place_pos
+        f64_1(addr[35], shape[35]),  # mass
+        f64_2(addr[36], shape[36]),  # lever
+        f64_3(addr[37], shape[37]),  # inertia
+        f64_1(addr[38], shape[38]),  # gravity
+        f64_3(addr[39], shape[39]),  # joint_rots
+        f64_2(addr[40], shape[40]),  # joint_trans
+        f64_1(addr[41], shape[41]),  # ct_qd
+        f64_1(addr[42], shape[42]),  # frame
+        f64_1(addr[43], shape[43]),  # obs_state
+        f64_1(addr[44], shape[44]),  # tcp
+        f64_2(addr[45], shape[45]),  # rec
+        i64_2(addr[46], shape[46]),  # rec_i
+        i64_1(addr[47], shape[47]),  # phases
+        i64_1(addr[48], shape[48]),  # layout
+        i64_1(addr[49], shape[49]),  # pad_joints
         ints[50],  # limit_type
         ints[51],  # table_site
         floats[52],  # table_height
         floats[53],  # table_offset
-        f64_1(addr, shape, 54),  # f_true
+        f64_1(addr[54], shape[54]),  # f_true
         ints[55] != 0,  # safety_stop
         noise,
         noise_row,
@@ -810,12 +810,12 @@ def run_packed(
         ints[57],  # max_ticks
         result,
         a,
-        f64_1(addr, shape, 58),  # k_min
-        f64_1(addr, shape, 59),  # k_max
+        f64_1(addr[58], shape[58]),  # k_min
+        f64_1(addr[59], shape[59]),  # k_max
         ints[60] != 0,  # applied_damping
         floats[61],  # two_zeta
-        f64_2(addr, shape, 62),  # ref_std
-        f64_1(addr, shape, 63),  # phases_f
+        f64_2(addr[62], shape[62]),  # ref_std
+        f64_1(addr[63], shape[63]),  # phases_f
         floats[64],  # dt
         obs,
     )

@@ -4,7 +4,8 @@ A numba call unboxes every argument: a kernel of 70 arrays pays ~6 us per call w
 ~25 us with them cold (the 70 array objects are spread through memory), which at one tick per call is as
 much as the physics step. :func:`pack` turns a fixed sequence of arrays and scalars into four arrays, the
 kernel rebuilds its arrays from them with :func:`f64_1` .. :func:`i64_2` (views of the same memory, no
-copy) and its scalars from :func:`pack`'s ``ints`` / ``floats``.
+copy; called as ``f64_2(addr[i], shape[i])``: an index that is a literal would make numba compile the accessor
+once per entry) and its scalars from :func:`pack`'s ``ints`` / ``floats``.
 
 A schema (name, kind) per entry says what each one is: ``"f8"`` / ``"i8"`` and the number of dimensions
 (``("m", "f8", 2)``), or a scalar ``"int"`` / ``"float"`` / ``"bool"``. :func:`pack` checks every value
@@ -51,33 +52,33 @@ def _i64_pointer(typingctx: Any, address: Any) -> Any:
 
 
 @kernel
-def f64_1(addr: np.ndarray, shape: np.ndarray, i: int) -> np.ndarray:
-    """Entry ``i`` of a pack: a float64 1-D array."""
-    return carray(_f64_pointer(addr[i]), (shape[i, 0],))
+def f64_1(address: int, dims: np.ndarray) -> np.ndarray:
+    """A packed entry: a float64 1-D array at ``address`` of shape ``dims`` (its row of ``shape``)."""
+    return carray(_f64_pointer(address), (dims[0],))
 
 
 @kernel
-def f64_2(addr: np.ndarray, shape: np.ndarray, i: int) -> np.ndarray:
-    """Entry ``i`` of a pack: a float64 2-D array."""
-    return carray(_f64_pointer(addr[i]), (shape[i, 0], shape[i, 1]))
+def f64_2(address: int, dims: np.ndarray) -> np.ndarray:
+    """A packed entry: a float64 2-D array at ``address`` of shape ``dims`` (its row of ``shape``)."""
+    return carray(_f64_pointer(address), (dims[0], dims[1]))
 
 
 @kernel
-def f64_3(addr: np.ndarray, shape: np.ndarray, i: int) -> np.ndarray:
-    """Entry ``i`` of a pack: a float64 3-D array."""
-    return carray(_f64_pointer(addr[i]), (shape[i, 0], shape[i, 1], shape[i, 2]))
+def f64_3(address: int, dims: np.ndarray) -> np.ndarray:
+    """A packed entry: a float64 3-D array at ``address`` of shape ``dims`` (its row of ``shape``)."""
+    return carray(_f64_pointer(address), (dims[0], dims[1], dims[2]))
 
 
 @kernel
-def i64_1(addr: np.ndarray, shape: np.ndarray, i: int) -> np.ndarray:
-    """Entry ``i`` of a pack: an int64 1-D array."""
-    return carray(_i64_pointer(addr[i]), (shape[i, 0],))
+def i64_1(address: int, dims: np.ndarray) -> np.ndarray:
+    """A packed entry: an int64 1-D array at ``address`` of shape ``dims`` (its row of ``shape``)."""
+    return carray(_i64_pointer(address), (dims[0],))
 
 
 @kernel
-def i64_2(addr: np.ndarray, shape: np.ndarray, i: int) -> np.ndarray:
-    """Entry ``i`` of a pack: an int64 2-D array."""
-    return carray(_i64_pointer(addr[i]), (shape[i, 0], shape[i, 1]))
+def i64_2(address: int, dims: np.ndarray) -> np.ndarray:
+    """A packed entry: an int64 2-D array at ``address`` of shape ``dims`` (its row of ``shape``)."""
+    return carray(_i64_pointer(address), (dims[0], dims[1]))
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,7 @@ class Pack:
 
 def pack(schema: Sequence[tuple[str, ...]], values: Sequence[Any]) -> Pack:
     """Pack ``values`` (one per ``schema`` entry, in order): entry ``i``'s array is read back with the accessor
-    of its kind at index ``i``, its scalar as ``ints[i]`` / ``floats[i]``.
+    of its kind, ``f64_2(addr[i], shape[i])``, its scalar as ``ints[i]`` / ``floats[i]``.
 
     Raises:
         ValueError: a count, dtype, dimension, memory order or scalar type that does not match the schema.
