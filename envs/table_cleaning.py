@@ -374,7 +374,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         # Undisturbed ticks run in one compiled call (run_ticks) when compiled code can read MuJoCo's data.
         self._run_args = None
         if step_args is not None and layout is not None:
-            self._run_args = (
+            run_args = (
                 *self._control_step_args, *v.model_args(), v.joint_rotations, v.joint_translations,
                 v.coriolis_t_qd, v.frame_placement, self.observer.state, self.observer.tcp, self._rec, self._rec_i,
                 self._phase_of_tick, layout, plant.pad_limit_joints(), int(mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT),
@@ -382,9 +382,10 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             )  # fmt: skip
             # run_ticks's episode-constant arguments as one pack (a 12-argument call; the pack holds them alive)
             self._packed = packed.pack(
-                tick.RUN_TICKS_PACK, (*self._run_args, self._n_ref, self._max_ticks, *self._decision_args)
+                tick.RUN_TICKS_PACK, (*run_args, self._n_ref, self._max_ticks, *self._decision_args)
             )
             self._run_pack = self._packed.args()
+            self._run_args = run_args  # only now: a pack that failed leaves the compiled loop off
         self._noise_left = 0
         self._stopped = False
         self._stop_time = math.nan
@@ -395,17 +396,16 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         n = self._decision_every
-        if type(action) is np.ndarray and action.dtype is _F64 and action.shape == (3,) and self._undisturbed_for(n):
+        if type(action) is np.ndarray and action.dtype == _F64 and action.shape == (3,) and self._undisturbed_for(n):
             # The whole decision in one compiled call: clip and start, its ticks, the observation after them.
             # The action is copied into k (clipped there in place): always the array type compiled for, whatever
             # the caller's array (read-only, strided).
             k = action.copy()
             obs = np.empty(tick.OBS_SIZE)
-            self._run_compiled(k, n, k, obs)
+            self._run_compiled(k, n, k, obs)  # counts a clipped action before anything can raise
             code = self._clip_code
             if code < 0:
                 raise ConfigError(f"action: stiffness must be finite, got {action.tolist()}")
-            self._clipped_actions += code
             return self.end_decision(Decision(k, code == 1), obs)
         decision = self.begin_decision(action)
         self.run_ticks(decision, n)
@@ -433,7 +433,9 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if self._needs_reset:
             raise ConfigError("step: call reset() before step() (and after an episode ends)")
         if type(action) is np.ndarray and action.dtype == _F64 and action.shape == (3,):
-            a = action  # already a float64 (3,): finiteness is checked while clipping
+            # already a float64 (3,): finiteness is checked while clipping; a read-only or strided array is
+            # copied, so the kernel always sees the one array type it is compiled for
+            a = action if action.flags.writeable and action.flags.c_contiguous else action.copy()
         else:
             a = _stiffness_action(action)
         k = np.empty(3)
@@ -484,7 +486,10 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             batch = min(batch, self._noise_left)
             row = _NOISE_CHUNK - self._noise_left
         tick.run_packed(*self._run_pack, self._noise, row, k, i, batch, result, action, obs)
-        ran, saturated, status, axis, self._clip_code = result.tolist()  # RT_TICKS, _SATURATED, _STATUS, _AXIS, _CLIP
+        ran, saturated, status, axis, clip = result.tolist()  # RT_TICKS, RT_SATURATED, RT_STATUS, RT_AXIS, RT_CLIP
+        self._clip_code = clip
+        if clip > 0:  # the call started the decision with a clipped action (counted before a failure raises)
+            self._clipped_actions += clip
         self._tick = i + ran
         if row >= 0:
             self._noise_left -= ran

@@ -2,13 +2,15 @@
 
 1. **The step, split** (a whole nominal episode, seed 0, constant k = k_min, ``decision_every = 1``): the
    step's fast path timed piece by piece in the order it runs: the undisturbed-window check, the action copy
-   and the observation buffer, the compiled call (``env_tick.run_packed``: start the decision, its tick, the
-   observation), the bookkeeping after it, and ``end_decision`` (reward, info, observation dict).
+   and the observation buffer, the compiled call with its bookkeeping (``_run_compiled`` around
+   ``env_tick.run_packed``: start the decision, its tick, the observation), and ``end_decision`` (reward,
+   info, observation dict).
 2. **Argument unboxing**: a compiled call with zero ticks, its 12 arguments (the packed form the env uses) or
    the 73 of ``run_ticks`` passed one by one, with the caches warm, and after 32 MB of other memory were read
    (the caches flushed): what the call itself costs, not its ticks.
-3. **Python between calls**: the same one-tick call in a loop, alone, and with the env's ``end_decision``
-   (Python only) run between the calls: how much the Python of a step slows the compiled tick after it.
+3. **Python between calls**: the same one-tick call in a loop from tick 12 000 of the same episode on (in
+   contact; the sensor noise off in these calls), alone, and with the env's ``end_decision`` (Python only) run
+   between the calls: how much the Python of a step slows the compiled tick after it.
 
 The first run compiles ``run_ticks`` for the one-by-one call (a separate specialisation, ~20 s once).
 
@@ -44,12 +46,13 @@ _PER_CALL = ("noise", "noise_row", "k", "i0", "n", "result", "a", "obs")
 
 
 def split(env: gym.Env) -> dict[str, float]:
-    """The fast path of ``TableCleaningEnv.step`` piece by piece over a whole episode (us per step)."""
+    """The fast path of ``TableCleaningEnv.step`` piece by piece over a whole episode (us per step), the
+    env's own methods in the order ``step`` calls them (the sensor noise as configured: 0.02 N m nominal)."""
     u = env.unwrapped
     env.reset(seed=0)
     k0 = u.action_space.low.copy()
     pc = time.perf_counter_ns
-    t = np.zeros(5)
+    t = np.zeros(4)
     n = 0
     while True:
         t0 = pc()
@@ -58,21 +61,15 @@ def split(env: gym.Env) -> dict[str, float]:
         k = k0.copy()
         obs = np.empty(tick.OBS_SIZE)
         t2 = pc()
-        i = u._tick
-        tick.run_packed(*u._run_pack, u._noise, -1, k, i, 1, u._run_result, k, obs)
+        u._run_compiled(k, 1, k, obs)
         t3 = pc()
-        ran, _, _, _, _ = u._run_result.tolist()
-        u._tick = i + ran
-        u._views.invalidate()
-        u._evaluated_at = u._data.time
-        t4 = pc()
         out = u.end_decision(Decision(k, False), obs)
-        t5 = pc()
-        t += [t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4]
+        t4 = pc()
+        t += [t1 - t0, t2 - t1, t3 - t2, t4 - t3]
         n += 1
         if out[2] or out[3] or not ok:
             break
-    names = ("window check", "action copy + buffer", "compiled call", "bookkeeping", "end_decision")
+    names = ("window check", "action copy + buffer", "compiled call + bookkeeping", "end_decision")
     return {name: float(v / n / 1e3) for name, v in zip(names, t, strict=True)}
 
 

@@ -181,7 +181,7 @@ def test_teach_parses_its_arguments_and_calls_the_teaching_session(
 
     monkeypatch.setattr(vicbench.teaching, "teach", fake_teach)
     assert main(["teach", "--out", str(tmp_path), "--demos", "2", "--seed", "4", "--overwrite"]) == 0
-    assert got == [(tmp_path, 2, 4, True, max(1, min(os.cpu_count() or 1, 2)))]
+    assert got == [(tmp_path, 2, 4, True, max(1, min(len(os.sched_getaffinity(0)), 2)))]
     assert main(["teach", "--out", str(tmp_path), "--demos", "3", "--workers", "1"]) == 0
     assert got[-1] == (tmp_path, 3, 0, False, 1)
     assert str(tmp_path / "demo_000.npz") in capsys.readouterr().out

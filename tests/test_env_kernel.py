@@ -314,3 +314,43 @@ def test_the_run_pack_is_run_ticks_signature_and_its_accessors_read_the_same_mem
         packed.pack(schema, (a, b, 7, 2.5, 1, f))
     with pytest.raises(ValueError, match="5 values for a schema of 6"):
         packed.pack(schema, (a, b, 7, 2.5, True))
+
+
+@pytest.mark.parametrize("every", [1, 7])
+def test_the_one_call_step_returns_what_the_general_path_returns(every):
+    """``env.step`` runs an undisturbed decision in one compiled call; the general path (begin, ticks, end:
+    the dm_control Task's) is its oracle. Random actions, many of them clipped, a read-only one, a list, the
+    sensor noise on (its 1024-tick chunks crossed), a last decision cut by the episode's end: the same
+    observations (bytes), rewards (values and types), flags, info (keys, types, values), clip count, record."""
+    from vicbench.episode_record import RECORD_FIELDS
+
+    def run(fast: bool):
+        env = _env(max_episode_seconds=1.5, decision_every=every)
+        u = env.unwrapped
+        if not fast:
+            u._undisturbed_for = lambda n: False  # every decision through begin / run_ticks / end
+        rng = np.random.default_rng(3)
+        obs, _ = env.reset(seed=1)
+        out, done, step = [], False, 0
+        while not done:
+            a = rng.uniform(0.0, 2500.0, 3)
+            if step % 5 == 1:
+                a.flags.writeable = False
+            action = a.tolist() if step % 7 == 3 else a
+            obs, reward, term, trunc, info = env.step(action)
+            out.append((obs, reward, term, trunc, info))
+            done = term or trunc
+            step += 1
+        return out, u.episode_record(), info["clipped_actions"]
+
+    (fast, fast_rec, fast_clipped), (slow, slow_rec, slow_clipped) = run(True), run(False)
+    assert len(fast) == len(slow) and fast_clipped == slow_clipped > 0
+    for (o1, r1, t1, u1, i1), (o2, r2, t2, u2, i2) in zip(fast, slow, strict=True):
+        assert o1.keys() == o2.keys() and all(o1[k].tobytes() == o2[k].tobytes() for k in o1)
+        assert type(r1) is type(r2) and r1 == r2 and (t1, u1) == (t2, u2)
+        assert list(i1) == list(i2)
+        for key in i1:
+            assert type(i1[key]) is type(i2[key]), key
+            assert np.array_equal(i1[key], i2[key]), key
+    for field in RECORD_FIELDS:
+        assert np.array_equal(getattr(fast_rec, field.name), getattr(slow_rec, field.name)), field.name

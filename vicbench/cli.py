@@ -377,6 +377,14 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     return 0
 
 
+def _usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity where the platform says, else the machine's count)."""
+    try:
+        return len(os.sched_getaffinity(0)) or 1
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def _cmd_teach(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -389,7 +397,7 @@ def _cmd_teach(args: argparse.Namespace) -> int:
         raise ConfigError(f"--out: {exc}") from None
     from vicbench.kernels.jit import announce_compile
 
-    workers = args.workers if args.workers is not None else max(1, min(os.cpu_count() or 1, args.demos))
+    workers = args.workers if args.workers is not None else max(1, min(_usable_cpus(), args.demos, 64))
     announce_compile(("impedance.impedance_tick", "observer.observer_update"))  # the teacher's closed loop
     if workers > 1 and args.demos > 1:
         # each process compiles (or loads) the kernels itself, then records whole demonstrations

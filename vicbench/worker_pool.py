@@ -207,7 +207,7 @@ class LocalProcessPool:
                         task, w.task = w.task, None
                         kind, payload = reply
                         if kind != "row":
-                            raise VicbenchError(f"{key(task)}: the worker could not run the episode ({payload})")
+                            raise VicbenchError(f"{key(task)}: the worker could not run it ({payload})")
                         on_done(task, payload)
                         continue
                     task = w.task

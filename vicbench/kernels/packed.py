@@ -8,7 +8,9 @@ copy; called as ``f64_2(addr[i], shape[i])``: an index that is a literal would m
 once per entry) and its scalars from :func:`pack`'s ``ints`` / ``floats``.
 
 A schema (name, kind) per entry says what each one is: ``"f8"`` / ``"i8"`` and the number of dimensions
-(``("m", "f8", 2)``), or a scalar ``"int"`` / ``"float"`` / ``"bool"``. :func:`pack` checks every value
+(``("m", "f8", 2)``; ``("ref", "f8", 2, "readonly")`` for an array the kernel only reads, which may be
+read-only: the rebuilt view is writable, so the mark is the kernel's promise), or a scalar ``"int"`` /
+``"float"`` / ``"bool"``. :func:`pack` checks every value
 against it (dtype, dimensions, C order), so a kernel never reads memory as the wrong type. The packed
 arrays hold addresses, not references: whoever packs keeps the arrays alive while the pack is used
 (:class:`Pack` does, holding them).
@@ -120,6 +122,8 @@ def pack(schema: Sequence[tuple[str, ...]], values: Sequence[Any]) -> Pack:
                 raise ValueError(f"pack: {name} must be a {kind} {ndim}-D array, got {got}")
             if not value.flags.c_contiguous:
                 raise ValueError(f"pack: {name} must be C-contiguous")
+            if not value.flags.writeable and "readonly" not in entry[3:]:
+                raise ValueError(f"pack: {name} is read-only, and the schema does not mark it so")
             addr[i] = value.ctypes.data
             shape[i, :ndim] = value.shape
         elif kind == "int":

@@ -160,6 +160,8 @@ def teach(
         raise ConfigError(f"n_demos: expected an integer in [1, 100], got {n_demos!r}")
     if not isinstance(workers, int) or isinstance(workers, bool) or not 1 <= workers <= 64:
         raise ConfigError(f"workers: expected an integer in [1, 64], got {workers!r}")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:  # before any worker starts
+        raise ConfigError(f"seed: expected a non-negative integer, got {seed!r}")
     if workers == 1 or n_demos == 1:
         demos = []
         for k in range(n_demos):
