@@ -88,6 +88,9 @@ def disturbance_streams(rng: np.random.Generator, specs: Sequence[DisturbanceSpe
 
 
 _F64 = np.dtype(np.float64)
+_NO_DECISION = (0.0, 0.0, 0.0, False)
+_DECISION_INFO = ("reward_force", "reward_position", "reward_stiffness", "action_clipped", "clipped_actions")
+"""The info keys of a step that reset's info has not (one dict literal builds both)."""
 _NONE = np.empty(0)  # run_ticks without an action / an observation to write (the same array type: one compile)
 
 
@@ -631,21 +634,8 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             active = irow[tick.RI_DISTURBANCE]
             table_lift = self._rec.item(i, tick.R_TABLE_LIFT)
         disturbance = self.schedule.name(active) if active >= 0 else ""
-        if decision is None:
-            return {
-                "contact_force": contact_force,
-                "in_contact": in_contact,
-                "safety_stop": self._stopped,
-                "stop_reason": self._stop_reason,
-                "torque_saturated": saturated,
-                "disturbance_active": active >= 0,
-                "disturbance": disturbance,
-                "table_lift": table_lift,
-                "tank_energy": tank,
-                "ticks": self._tick,
-            }
-        reward_force, reward_position, reward_stiffness, clipped = decision
-        return {
+        reward_force, reward_position, reward_stiffness, clipped = _NO_DECISION if decision is None else decision
+        info = {
             "contact_force": contact_force,
             "in_contact": in_contact,
             "safety_stop": self._stopped,
@@ -662,6 +652,10 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "action_clipped": clipped,
             "clipped_actions": self._clipped_actions,
         }
+        if decision is None:  # reset: no decision yet, so no reward terms
+            for key in _DECISION_INFO:
+                del info[key]
+        return info
 
     # -- episode record ----------------------------------------------------------
     def episode_record(self) -> EpisodeRecord:
