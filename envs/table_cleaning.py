@@ -375,7 +375,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._foam_state = plant.foam.state
         layout = mujoco_api.DATA_LAYOUT
         # Undisturbed ticks run in one compiled call (run_ticks) when compiled code can read MuJoCo's data.
-        self._run_args = None
+        self._run_pack = None  # None: every tick through the per-tick path
         if step_args is not None and layout is not None:
             run_args = (
                 *self._control_step_args, *v.model_args(), v.joint_rotations, v.joint_translations,
@@ -387,8 +387,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             self._packed = packed.pack(
                 tick.RUN_TICKS_PACK, (*run_args, self._n_ref, self._max_ticks, *self._decision_args)
             )
-            self._run_pack = self._packed.args()
-            self._run_args = run_args  # only now: a pack that failed leaves the compiled loop off
+            self._run_pack = self._packed.args()  # only now: a pack that failed leaves the compiled loop off
         self._noise_left = 0
         self._stopped = False
         self._stop_time = math.nan
@@ -414,15 +413,23 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.run_ticks(decision, n)
         return self.end_decision(decision)
 
-    def _undisturbed_for(self, n: int) -> bool:
-        """Whether the next ``n`` ticks can all run in one compiled call: no disturbance acts or starts, no mode
-        blend runs, the model views hold the current state, the sensor noise chunk covers them."""
-        if self._run_args is None or self._needs_reset:
-            return False
+    def _compiled_ticks(self) -> int:
+        """How many ticks from now the compiled loop may run (0: none): up to the next change of the
+        disturbance schedule, while none acts, no mode blend runs and the model views hold the current state."""
         schedule = self.schedule
-        if self._tick + n > schedule.next_change or schedule.active or self._controller.blending:
-            return False
-        if self._data.time != self._evaluated_at:
+        if (
+            self._run_pack is None
+            or schedule.active
+            or self._controller.blending
+            or self._data.time != self._evaluated_at
+        ):
+            return 0
+        return max(0, schedule.next_change - self._tick)
+
+    def _undisturbed_for(self, n: int) -> bool:
+        """Whether the next ``n`` ticks can all run in one compiled call (:meth:`_compiled_ticks`, and the sensor
+        noise chunk covers them)."""
+        if self._needs_reset or self._compiled_ticks() < n:
             return False
         if self._noisy:
             if self._noise_left == 0:
@@ -445,12 +452,10 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         # Clip; then this decision's reward sums start at 0 and the tank's damping comes from the previous
         # decision: the controller's applied damping, or eq. (16) from the previous stiffness, as the QP assumed.
         code = tick.start_decision(a, self._k_min, self._k_max, k, self._st, self._applied_damping, self._two_zeta)
-        if code == 0:
-            return Decision(k, False)
         if code < 0:
             raise ConfigError(f"action: stiffness must be finite, got {a.tolist()}")
         self._clipped_actions += code
-        return Decision(k, True)
+        return Decision(k, code == 1)
 
     def run_ticks(self, decision: Decision, n: int) -> None:
         """Up to ``n`` 1 kHz ticks of ``decision``; stops early at a safety stop or the episode's end.
@@ -461,18 +466,11 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         next change of the disturbance schedule, while none acts and no mode blend runs, go through one
         compiled call (:meth:`_run_compiled`); the others one by one (:meth:`_tick_python`), the same bits.
         """
-        schedule, ctrl, d = self.schedule, self.loop.controller, self._data
         left = n
         while left > 0 and not self._stopped and self._tick < self._max_ticks:
-            i = self._tick
-            if (
-                i < schedule.next_change
-                and not schedule.active
-                and self._run_args is not None
-                and not ctrl.blending
-                and d.time == self._evaluated_at
-            ):
-                left -= self._run_compiled(decision.k, min(left, schedule.next_change - i))
+            compiled = self._compiled_ticks()
+            if compiled > 0:
+                left -= self._run_compiled(decision.k, min(left, compiled))
             else:
                 self._tick_python(decision.k)
                 left -= 1
