@@ -1,7 +1,7 @@
 """How closely the table's normal force follows the foam law over whole benchmark episodes.
 
-For each variant of the scene's parameters (``--variant NAME:key=value,...``; by default the contact layer's
-damping ratio ``scene.sponge.contact_dampratio`` 1 and 3), pad thickness, policy (LS, HS, OS), program
+For each variant of the scene's parameters (``--variant NAME:key=value,...``; by default the shipped
+contact, ``face``, and its ablation ``scene.sponge.contact=corners``), pad thickness, policy (LS, HS, OS), program
 (``nominal``; ``disturbed``, the paper's six disturbances randomised per seed; ``human``, its two human stops
 alone, which ``disturbed`` never reaches as every policy safety-stops at disturbance 4) and seed, one full-length
 episode (safety stop on, as the benchmark runs it). For each it reports the metrics ``foam_law_gap`` (the largest
@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 
 POLICIES = ("LS", "HS", "OS")
-DEFAULT_VARIANTS = ("dr1:scene.sponge.contact_dampratio=1", "dr3:scene.sponge.contact_dampratio=3")
+DEFAULT_VARIANTS = ("face:", "corners:scene.sponge.contact=corners")
 PROGRAMS = ("nominal", "disturbed", "human")
 HUMAN = ("5_human_stop_stroke", "6_human_stop_free")  # the disturbances "disturbed" never reaches (stop at 4)
 TOLERANCE = 5.0  # N
@@ -62,17 +62,20 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
     )
 
 
-def parse_variant(text: str) -> tuple[str, dict[str, float]]:
-    """``NAME:key=value,key=value`` (dotted parameter keys, float values) -> (name, params)."""
+def parse_variant(text: str) -> tuple[str, dict[str, float | str]]:
+    """``NAME:key=value,key=value`` (dotted parameter keys; numbers, else strings) -> (name, params)."""
     name, _, body = text.partition(":")
-    params: dict[str, float] = {}
+    params: dict[str, float | str] = {}
     for item in filter(None, body.split(",")):
         key, _, value = item.partition("=")
-        params[key.strip()] = float(value)
+        try:
+            params[key.strip()] = float(value)
+        except ValueError:
+            params[key.strip()] = value.strip()
     return name, params
 
 
-def episode(job: tuple[str, dict[str, float], int, str, str, int]) -> dict[str, object]:
+def episode(job: tuple[str, dict[str, float | str], int, str, str, int]) -> dict[str, object]:
     import vicbench
     from vicbench.benchmark import PolicySpec
     from vicbench.benchmark.episode import run_episode

@@ -30,7 +30,7 @@ def drag(scene: SceneParams, k: float, ticks: int = 3000) -> dict[str, object]:
     plant = loop.plant
     x0, r0 = loop.tcp_pose()
     kk = np.full(3, k)
-    x_d = np.array([x0[0] + 0.15, x0[1], plant.table_height - 0.05])
+    x_d = np.array([x0[0] + 0.3, x0[1], plant.table_height - 0.05])  # ends 6 cm inside the edge
     for _ in range(1500):
         loop.tick(x_d, r0, kk)
     fz, law, ncon = np.empty(ticks), np.empty(ticks), np.empty(ticks, dtype=int)

@@ -15,7 +15,7 @@ import vicbench
 from vicbench.envs.disturbances import TableShake
 from vicbench.metrics import compute_metrics
 from vicbench.policies import make_policy
-from vicbench.robot.mujoco_model import COMPRESS_TRAVEL, PAD_LIMIT_JOINTS, tilt_limit
+from vicbench.robot.mujoco_model import COMPRESS_TRAVEL, FACE_CORNER_SITES, PAD_LIMIT_JOINTS, tilt_limit
 
 LAW_TOLERANCE = 5.0  # N
 
@@ -51,11 +51,17 @@ def test_hs_under_a_1hz_shake_follows_the_law_except_where_the_pad_is_bottomed_o
     }
     bottomed: list[bool] = []
 
-    def at_a_stop(plant) -> None:  # the layer sits at a travel or tilt stop (within 1 mm / 0.02 rad)
-        q = {n: plant.data.qpos[m.jnt_qposadr[j]] for n, j in ids.items()}
-        slide = q["sponge_compress"] <= -COMPRESS_TRAVEL * h + 1e-3
+    corners = [m.site(name).id for name in FACE_CORNER_SITES]
+    surface = m.site("table_surface").id
+    cap = u.loop.plant.foam.law.cap_compression
+
+    def at_a_stop(plant) -> None:  # the layer at a travel or tilt stop (within 1 mm / 0.02 rad), or the face's edge
+        q = {n: plant.data.qpos[m.jnt_qposadr[j]] for n, j in ids.items()}  # (a corner of the undeformed face)
+        slide = q["sponge_compress"] <= -COMPRESS_TRAVEL * h + 1e-3  # below the table by the cap or more
         tilt = any(abs(q[n]) >= bounds[n] - 0.02 for n in bounds)
-        bottomed.append(bool(slide or tilt))
+        p = plant.data.site_xpos
+        edge = max(p[surface, 2] - p[c, 2] for c in corners) >= cap - 1e-12
+        bottomed.append(bool(slide or tilt or edge))
 
     rec = _run(env, "HS", per_tick=at_a_stop)
     env.close()
@@ -98,3 +104,95 @@ def test_a_record_without_the_new_fields_loads_with_their_fill(tmp_path) -> None
              __facts__=np.array("{}"))  # fmt: skip
     loaded = EpisodeRecord.load(path)
     assert set(ARRAY_FIELDS) <= set(vars(loaded)) and loaded.pad_limit.dtype == bool
+
+
+def _pressed_tilted(contact: str, conform_rate: float, tilt_deg: float) -> tuple[float, float, float]:
+    """The holder tipped ``tilt_deg`` about tool x, pressed 25 mm into the table at 1000 N/m and dragged along
+    y (the shear springs loaded by friction): the layer's tilt against the table (deg), the largest
+    ``|F_z - law|`` (N) and the mean law force (N) over the drag."""
+    from vicbench.closed_loop import ClosedLoop
+    from vicbench.robot.scene_params import SceneParams, SpongeContactParams
+
+    loop = ClosedLoop(SceneParams(sponge=SpongeContactParams(contact=contact, conform_rate=conform_rate)))
+    plant = loop.plant
+    x0, r0 = loop.tcp_pose()
+    a = np.radians(tilt_deg)
+    tip = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
+    r_d = r0 @ tip
+    k = np.full(3, 1000.0)
+    skin = plant.model.body("sponge_skin").id
+    gaps, laws, tilts = [], [], []
+    for i in range(4000):
+        y = x0[1] + (0.0 if i < 1500 else 2e-5 * (i - 1500))
+        loop.tick(np.array([x0[0] + 0.1, y, plant.table_height - 0.025]), r_d, k)
+        if i >= 1500 and plant.in_contact() and not plant.pad_limit():
+            gaps.append(abs(plant.contact_force()[2] - plant.foam.force))
+            laws.append(plant.foam.force)
+            normal = plant.data.xmat[skin].reshape(3, 3)[:, 2]
+            tilts.append(np.degrees(np.arccos(min(1.0, -normal[2]))))
+    assert len(gaps) > 2000
+    return float(np.max(tilts)), float(np.max(gaps)), float(np.mean(laws))
+
+
+def test_the_face_lies_flat_on_the_table_when_the_holder_tips_and_the_force_is_the_laws() -> None:
+    """The default contact (one point, the face held flat) against its two ablations, the same press and drag
+    with the holder tipped 15 degrees: without the conforming torque the layer tips with the holder and the
+    shear springs, loaded by friction, push along the table's normal; the box on its corners rocks."""
+    tilt, gap, law = _pressed_tilted("face", 0.5, 15.0)
+    assert law > 10.0  # pressed
+    assert tilt < 5.0, tilt  # what is left: the friction's moment about the hinge (the compressed face is below it)
+    assert gap < 1.0, gap
+    tilt_free, gap_free, _ = _pressed_tilted("face", 0.0, 15.0)
+    assert tilt_free > 10.0, tilt_free  # the ablation: the face follows the holder, not the table
+    assert gap_free > 2.0 * gap, (gap_free, gap)
+    _, gap_corners, _ = _pressed_tilted("corners", 0.5, 15.0)
+    assert gap_corners > gap, (gap_corners, gap)
+
+
+def test_the_face_servo_is_validated() -> None:
+    from vicbench.errors import ConfigError
+    from vicbench.robot.scene_params import SpongeContactParams
+
+    with pytest.raises(ConfigError, match=r"SpongeContactParams\.contact"):
+        SpongeContactParams(contact="edges")
+    with pytest.raises(ConfigError, match=r"SpongeContactParams\.conform_rate"):
+        SpongeContactParams(conform_rate=2.5)
+
+
+@pytest.mark.parametrize("thickness", [0.02, 0.03, 0.08])
+def test_the_face_servo_gains_come_from_the_layers_inertia_about_its_own_axes(thickness: float) -> None:
+    """Critically damped at ``conform_rate`` / timestep on the layer box's inertia about its x and y (the tilt
+    axes), m (b^2 + c^2) / 12 (MuJoCo stores the principal inertia sorted by size, not in the box's axes)."""
+    from vicbench.kernels import foam as fk
+    from vicbench.robot.plant import MocaPlant
+    from vicbench.robot.scene_params import SceneParams, SpongeContactParams
+
+    scene = SceneParams(sponge=SpongeContactParams(thickness=thickness, conform_rate=0.5))
+    plant = MocaPlant(scene)
+    par, _ = plant.foam.kernel_args()
+    sx, sy, sz = scene.tool.pad_size
+    m = scene.tool.skin_mass
+    omega = 0.5 / scene.timestep
+    for kp, kd, (b, c) in ((fk.FP_TILT_X_KP, fk.FP_TILT_X_KD, (sy, sz)), (fk.FP_TILT_Y_KP, fk.FP_TILT_Y_KD, (sx, sz))):
+        inertia = m * (b * b + c * c) / 12.0
+        assert par[kp] == pytest.approx(inertia * omega**2, rel=1e-9)
+        assert par[kd] == pytest.approx(2.0 * inertia * omega, rel=1e-9)
+    assert par[fk.FP_CONFORM] == 1.0
+    off = MocaPlant(SceneParams(sponge=SpongeContactParams(thickness=thickness, contact="corners")))
+    assert off.foam.kernel_args()[0][fk.FP_CONFORM] == 0.0
+
+
+def test_a_whole_hs_episode_follows_the_law_and_the_box_on_its_corners_does_not() -> None:
+    """HS's whole nominal episode (seed 0, 62 s, the stiff arm dragging the pad at 40 N): within 5 N of the law on
+    every contact tick with the default contact; the ablation (the box resting on its corners, one change) is
+    off by more on the ticks where the box lands back on all four (docs/contact.md)."""
+    gaps = {}
+    for contact in ("face", "corners"):
+        env = gym.make(vicbench.ENV_IDS["nominal"], params={"scene.sponge.contact": contact})
+        rec = _run(env, "HS", seed=0)
+        env.close()
+        m = compute_metrics(rec)
+        assert rec.in_contact.sum() > 30000 and m["pad_limit_ticks"] == 0
+        gaps[contact] = m["foam_law_gap"]
+    assert gaps["face"] <= LAW_TOLERANCE, gaps
+    assert gaps["corners"] > 2.0 * LAW_TOLERANCE, gaps

@@ -29,19 +29,20 @@ def test_table_lift_follows_its_target():
     assert loop.plant.table_height == pytest.approx(h0 + 0.1, abs=1e-3)
 
 
-def _slide(k: float, duration: int = 3000) -> tuple[np.ndarray, np.ndarray]:
-    """Press 5 cm into the table with stiffness k, then drag x_d along -x at 0.1 m/s."""
-    loop = ClosedLoop()
+def _slide(k: float, duration: int = 3000, speed: float = 0.1, stribeck: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Press 5 cm into the table with stiffness k, then drag x_d along -x at ``speed`` m/s."""
+    loop = ClosedLoop(SceneParams(stribeck_friction=stribeck))
     x0, r0 = loop.tcp_pose()
     kk = np.full(3, k)
-    x_d = np.array([x0[0] + 0.15, x0[1], loop.plant.table_height - 0.05])
+    x_d = np.array([x0[0] + 0.3, x0[1], loop.plant.table_height - 0.05])  # the drag ends inside the table's edge
     for _ in range(1500):
         loop.tick(x_d, r0, kk)
     forces, slip = np.empty((duration, 3)), np.empty(duration)
     skin = loop.plant.model.body("sponge_skin").id
     buf = np.zeros(6)
+    step = np.array([-speed * loop.plant.params.timestep, 0.0, 0.0])
     for i in range(duration):
-        x_d = x_d + np.array([-1e-4, 0.0, 0.0])
+        x_d = x_d + step
         loop.tick(x_d, r0, kk)
         forces[i] = loop.plant.contact_force()
         mujoco.mj_objectVelocity(loop.plant.model, loop.plant.data, mujoco.mjtObj.mjOBJ_BODY, skin, buf, 0)
@@ -59,18 +60,26 @@ def test_contact_force_sign_and_friction_direction():
     assert np.mean(slip) < 0
 
 
-def test_pressing_hard_while_sliding_shows_stick_slip():
-    """HS (k = 1000) presses ~4x harder than LS (k = 200): it sticks and slips, LS slides smoothly."""
-    f_hs, slip_hs = _slide(1000.0)
-    f_ls, slip_ls = _slide(200.0)
-    assert f_hs[:, 2].mean() > 3 * f_ls[:, 2].mean()
-    stuck = np.abs(slip_hs) < 0.02
-    sticks = np.count_nonzero(np.diff(stuck.astype(int)) == 1)
-    assert sticks >= 10, f"only {sticks} stick phases in 2 s"
-    assert 0.2 < stuck.mean() < 0.95
-    assert f_hs[:, 0].std() > 5.0 * f_ls[:, 0].std(), (f_hs[:, 0].std(), f_ls[:, 0].std())
-    # LS slides smoothly.
-    assert (np.abs(slip_ls) < 0.02).mean() < 0.1
+def _sticks(slip: np.ndarray, speed: float) -> tuple[int, float]:
+    """Stick phases (the pad's speed falls below 20 % of the drag's and later rises again) and the stuck share."""
+    stuck = np.abs(slip) < 0.2 * speed
+    return int(np.count_nonzero(np.diff(stuck.astype(int)) == 1)), float(stuck.mean())
+
+
+def test_velocity_weakening_friction_makes_a_compliant_drag_stick_and_slip():
+    """Dragged at 5 cm/s on the compliant arm (k = 200 N/m), the pad sticks and slips: the Stribeck law's
+    friction falls from mu_s at rest to mu_k sliding. The ablation, one change: a constant friction
+    coefficient slides smoothly. HS (k = 1000) presses about 3x harder."""
+    speed = 0.05
+    f_weak, slip_weak = _slide(200.0, speed=speed)
+    f_const, slip_const = _slide(200.0, speed=speed, stribeck=False)
+    sticks, stuck = _sticks(slip_weak, speed)
+    assert sticks >= 20, f"only {sticks} stick phases in 2 s"
+    assert 0.2 < stuck < 0.95, stuck
+    assert f_weak[:, 0].std() > 1.3 * f_const[:, 0].std(), (f_weak[:, 0].std(), f_const[:, 0].std())
+    assert _sticks(slip_const, speed)[0] <= 2
+    f_hs, _ = _slide(1000.0, speed=speed)
+    assert f_hs[:, 2].mean() > 2.5 * f_weak[:, 2].mean()
 
 
 def test_contact_force_readout_equals_mujocos_contact_force():
@@ -84,7 +93,8 @@ def test_contact_force_readout_equals_mujocos_contact_force():
     assert d.ncon >= 1
     expected = np.zeros(3)
     buf = np.zeros(6)
-    sponge = m.geom("sponge_pad").id
+    sponge = m.pair_geom1[m.pair("sponge_table").id]  # the layer's contact geometry
+    assert m.geom(sponge).name == "sponge_contact"  # the default contact: one point at the face's centre
     for i in range(d.ncon):
         mujoco.mj_contactForce(m, d, i, buf)
         f = d.contact[i].frame.reshape(3, 3).T @ buf[:3]  # on geom2, world frame
@@ -117,20 +127,24 @@ def _drive(loop: ClosedLoop, i: int, x0: np.ndarray) -> np.ndarray:
     return np.array([x0[0] - 0.05, x0[1], z + 0.1])
 
 
-@pytest.mark.parametrize("stribeck", [True, False])
-def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck):
+@pytest.mark.parametrize(("stribeck", "contact"), [(True, "face"), (False, "face"), (True, "corners")])
+def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck, contact):
     """``kernels.plant.physics_step`` (MuJoCo called from compiled code, the foam law and the Stribeck friction
     compiled) against :meth:`MocaPlant.step_bindings` (the bindings and the Python laws): press, drag with
-    stick-slip, lift off, a table lift on the way; every state and every law value equal, every tick."""
+    stick-slip, lift off, a table lift on the way; every state and every law value (the face-conforming torque
+    in ``qfrc_applied`` among them) equal, every tick."""
     from vicbench.kernels import mujoco_api
 
     assert mujoco_api.AVAILABLE, f"no MuJoCo library for compiled code next to the bindings ({mujoco_api.LIBRARY})"
-    scene = SceneParams(stribeck_friction=stribeck)
+    scene = SceneParams(stribeck_friction=stribeck, sponge=SpongeContactParams(contact=contact))
     compiled, bindings = ClosedLoop(scene), ClosedLoop(scene)
     assert compiled.plant.kernel_step_args() is not None
     x0, r0 = compiled.tcp_pose()
     k = np.full(3, 1000.0)
     kinds = set()
+    m = compiled.plant.model
+    tilts = [m.jnt_dofadr[m.joint(name).id] for name in ("sponge_tilt_x", "sponge_tilt_y")]
+    conform = 0.0
     for i in range(3600):
         x_d = _drive(compiled, i, x0)
         for loop in (compiled, bindings):
@@ -144,7 +158,9 @@ def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck):
         assert a.foam.state.tobytes() == b.foam.state.tobytes(), i
         assert a.friction == b.friction, i
         kinds.add((a.in_contact(), a.foam.force > 20.0))
+        conform = max(conform, float(np.abs(a.data.qfrc_applied[tilts]).max()))
     assert kinds >= {(True, True), (False, False)}, kinds  # pressed hard, and free
+    assert (conform > 1e-3) == (contact == "face"), conform  # the face-conforming torque acted (only there)
     if stribeck:
         assert a.friction != a.params.sponge.mu_static * a.friction_scale  # the law moved it
 

@@ -42,8 +42,8 @@ def test_a_decision_period_of_zero_is_a_named_error_at_construction(model_copy):
 
 
 def test_a_zip_of_another_algorithm_is_named_as_such_not_as_bad_parameters(model_copy):
-    _edit(model_copy, lambda m: m.update(algo="PPO"))  # the shipped zip is a SAC model
-    with pytest.raises(ConfigError, match=r"cannot be loaded as a stable-baselines3 PPO model") as err:
+    _edit(model_copy, lambda m: m.update(algo="SAC"))  # the shipped zip is a PPO model
+    with pytest.raises(ConfigError, match=r"cannot be loaded as a stable-baselines3 SAC model") as err:
         make_policy("RL", _env(), path=str(model_copy))
     assert "bad parameters" not in str(err.value)
 
@@ -58,3 +58,8 @@ def test_the_unchanged_copy_still_loads_and_acts(model_copy):
     env = _env()
     k = make_policy("RL", env, path=str(model_copy)).act(env.reset(seed=0)[0])
     assert k.shape == (3,)
+
+
+def test_rl_residual_refuses_a_model_without_a_residual_base(model_copy):
+    with pytest.raises(ConfigError, match=r"RL-residual: .* is not a residual model"):
+        make_policy("RL-residual", _env(), path=str(model_copy))

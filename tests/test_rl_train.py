@@ -145,13 +145,16 @@ def test_bad_train_arguments_are_config_errors(tmp_path, capsys):
     assert "train.condition" in capsys.readouterr().err
 
 
-def test_the_shipped_rl_policy_loads_and_acts():
-    path = shipped_model_path()
+@pytest.mark.parametrize(("file", "residual"), [("rl_policy.zip", None), ("rl_residual_policy.zip", "OS")])
+def test_the_shipped_rl_policies_load_and_act(file, residual):
+    path = shipped_model_path(file)
     assert path.is_file() and path.stat().st_size < 5_000_000
     meta = json.loads(path.with_suffix(".json").read_text())
     assert meta["command"].startswith("vicbench train ") and meta["steps"] > 0 and meta["wall_s"] > 0
+    assert meta["train_config"]["residual"] == residual
     env = gym.make(vicbench.ENV_IDS["disturbed"], max_episode_seconds=0.5)
-    for name in ("RL", "RL+shield"):
+    base = "RL" if residual is None else "RL-residual"
+    for name in (base, f"{base}+shield"):
         policy = make_policy(name, env)
         obs, _ = env.reset(seed=0)
         policy.reset(seed=0)

@@ -21,7 +21,7 @@ import numpy as np
 
 from vicbench.kernels import impedance as imp
 from vicbench.kernels import mujoco_api as api
-from vicbench.kernels.foam import FS_FORCE
+from vicbench.kernels.foam import FS_EDGE, FS_FORCE
 from vicbench.kernels.jit import kernel
 from vicbench.kernels.observer import S_WRENCH, observer_update
 from vicbench.kernels.packed import f64_1, f64_2, f64_3, i64_1, i64_2
@@ -637,7 +637,7 @@ def run_ticks(
             joint_trans, j_world, m, nle, g, ct_qd,
         )  # fmt: skip
         ncon = contact_force_in_data(data, layout, f_true)
-        pad = pad_limit_in_data(data, layout, pad_joints, limit_type)
+        pad = foam_state[FS_EDGE] != 0.0 or pad_limit_in_data(data, layout, pad_joints, limit_type)
         table_lift = site_xpos[table_site, 2] - table_height - table_offset
         tick_noise = noise[noise_row + t] if noise_row >= 0 else zero
         code = observe_core(

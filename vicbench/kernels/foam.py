@@ -33,14 +33,30 @@ FP_FACE_SITE = 12  # site at the undeformed contact face
 FP_SURFACE_SITE = 13  # site on the table surface
 FP_LAYER_QADR = 14  # the layer joint's qpos address
 FP_LAYER_DADR = 15  # and its dof address
-FP_SIZE = 16
+FP_CONFORM = 16  # 1: hold the layer's face flat on the table while it touches (contact "face")
+FP_LAYER_SITE = 17  # site at the centre of the layer's face
+FP_LAYER_X_SITE = 18  # site along the layer's x from it
+FP_LAYER_Y_SITE = 19  # site along the layer's y from it
+FP_SKIN_BODY = 20  # the layer's body (its angular velocity)
+FP_TILT_X_DADR = 21  # the layer's tilt joints' dof addresses
+FP_TILT_Y_DADR = 22
+FP_TILT_X_KP = 23  # the conforming torque's stiffness, N m/rad, and damping, N m s/rad, about each tilt axis
+FP_TILT_X_KD = 24
+FP_TILT_Y_KP = 25
+FP_TILT_Y_KD = 26
+FP_LAYER_WEIGHT = 27  # the layer's weight, N, held by its rest spring's preload out of contact
+FP_LAYER_X_LENGTH = 28  # the distances of the x and y sites from the face's centre, m (fixed on the layer)
+FP_LAYER_Y_LENGTH = 29
+FP_CORNER_SITE = 30  # first of the four sites at the corners of the holder's undeformed face
+FP_SIZE = 34
 
 # running state
 FS_COMPRESSION = 0
 FS_RATE = 1
 FS_FORCE = 2
 FS_BRANCH = 3
-FS_SIZE = 4
+FS_EDGE = 4  # 1: a corner of the holder's undeformed face lies below the table by the densification cap or more
+FS_SIZE = 5
 
 
 @kernel
@@ -102,8 +118,77 @@ def apply_foam(
         state[FS_BRANCH] = z
     else:
         f = 0.0
-        qfrc_applied[layer_v] = -par[FP_LAYER_K] * qpos[int(par[FP_LAYER_QADR])] - par[FP_LAYER_D] * qvel[layer_v]
+        rest = -par[FP_LAYER_K] * qpos[int(par[FP_LAYER_QADR])] - par[FP_LAYER_D] * qvel[layer_v]
+        if par[FP_CONFORM] != 0.0:  # the layer's weight along its slide (+z, towards the table), held by the holder
+            rest += par[FP_LAYER_WEIGHT] * layer_normal_z(site_xpos, par)
+        qfrc_applied[layer_v] = rest
+    if par[FP_CONFORM] != 0.0:
+        conform_face(model, data, site_xpos, qfrc_applied, par, depth, buf)
+        edge = 0.0
+        for k in range(4):
+            if site_xpos[surface, 2] - site_xpos[int(par[FP_CORNER_SITE + k]), 2] >= par[FP_CAP_D]:
+                edge = 1.0
+        state[FS_EDGE] = edge
     state[FS_COMPRESSION] = depth
     state[FS_RATE] = rate
     state[FS_FORCE] = f
     return f
+
+
+@kernel
+def layer_normal_z(site_xpos: np.ndarray, par: np.ndarray) -> float:
+    """World z of the layer's normal (its +z, towards the table: about -1 while the tool points down)."""
+    c = int(par[FP_LAYER_SITE])
+    i = int(par[FP_LAYER_X_SITE])
+    j = int(par[FP_LAYER_Y_SITE])
+    x0 = site_xpos[i, 0] - site_xpos[c, 0]
+    x1 = site_xpos[i, 1] - site_xpos[c, 1]
+    y0 = site_xpos[j, 0] - site_xpos[c, 0]
+    y1 = site_xpos[j, 1] - site_xpos[c, 1]
+    return (x0 * y1 - x1 * y0) / (par[FP_LAYER_X_LENGTH] * par[FP_LAYER_Y_LENGTH])
+
+
+@kernel
+def conform_face(
+    model: int,
+    data: int,
+    site_xpos: np.ndarray,
+    qfrc_applied: np.ndarray,
+    par: np.ndarray,
+    depth: float,
+    buf: np.ndarray,
+) -> None:
+    """The torque on the layer's tilt joints that holds its face flat on the table while it touches, else 0.
+
+    The error is the rotation taking the layer's normal (its +z, towards the table) onto the table's (world -z;
+    the table only translates), ``n x (0, 0, -1)``, projected on the layer's x and y (the tilt axes, to first
+    order in the tilts); the damping acts on the layer's angular velocity about them.
+    """
+    tx = int(par[FP_TILT_X_DADR])
+    ty = int(par[FP_TILT_Y_DADR])
+    if depth <= 0.0:
+        qfrc_applied[tx] = 0.0
+        qfrc_applied[ty] = 0.0
+        return
+    c = int(par[FP_LAYER_SITE])
+    i = int(par[FP_LAYER_X_SITE])
+    j = int(par[FP_LAYER_Y_SITE])
+    x0 = site_xpos[i, 0] - site_xpos[c, 0]
+    x1 = site_xpos[i, 1] - site_xpos[c, 1]
+    x2 = site_xpos[i, 2] - site_xpos[c, 2]
+    y0 = site_xpos[j, 0] - site_xpos[c, 0]
+    y1 = site_xpos[j, 1] - site_xpos[c, 1]
+    y2 = site_xpos[j, 2] - site_xpos[c, 2]
+    lx = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    ly = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+    x0, x1, x2 = x0 / lx, x1 / lx, x2 / lx
+    y0, y1, y2 = y0 / ly, y1 / ly, y2 / ly
+    n0 = x1 * y2 - x2 * y1
+    n1 = x2 * y0 - x0 * y2
+    api.mj_object_velocity(model, data, api.OBJ_BODY, int(par[FP_SKIN_BODY]), buf, 0)
+    ex = -x0 * n1 + x1 * n0
+    ey = -y0 * n1 + y1 * n0
+    wx = x0 * buf[0] + x1 * buf[1] + x2 * buf[2]
+    wy = y0 * buf[0] + y1 * buf[1] + y2 * buf[2]
+    qfrc_applied[tx] = par[FP_TILT_X_KP] * ex - par[FP_TILT_X_KD] * wx
+    qfrc_applied[ty] = par[FP_TILT_Y_KP] * ey - par[FP_TILT_Y_KD] * wy

@@ -2,7 +2,8 @@
 
 A policy name resolves, in this order, to a factory ``factory(env, **params)``:
 
-1. a built-in: ``"LS"``, ``"HS"``, ``"OS"``, ``"constant"``, ``"SB3"``, ``"RL"`` (:data:`BUILTIN_POLICIES`,
+1. a built-in: ``"LS"``, ``"HS"``, ``"OS"``, ``"constant"``, ``"SB3"``, ``"RL"``, ``"RL-residual"``
+   (:data:`BUILTIN_POLICIES`,
    each an entry-point string ``"module:Attr"`` resolved on use by the import-path loader below, the way
    Gymnasium's registry resolves ``entry_point``: this module imports none of them, so the RL policies in
    :mod:`vicbench.rl` sit above it, not below);
@@ -65,6 +66,7 @@ BUILTIN_POLICIES: dict[str, str] = {
     "constant": "vicbench.policies.constant:ConstantStiffness",
     "SB3": "vicbench.rl.policy:load_sb3_policy",
     "RL": "vicbench.rl.policy:TrainedPolicy",
+    "RL-residual": "vicbench.rl.policy:TrainedResidualPolicy",
 }
 """Built-in policies by name: entry-point strings ``"module:Attr"`` (imported when the name is first resolved)."""
 

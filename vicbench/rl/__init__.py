@@ -15,7 +15,7 @@ stable-baselines3 is the optional extra ``rl`` (``pip install "vicbench[rl]"``).
 from __future__ import annotations
 
 from vicbench.rl.config import TrainConfig
-from vicbench.rl.policy import SB3Policy, TrainedPolicy, shipped_model_path
+from vicbench.rl.policy import SB3Policy, TrainedPolicy, TrainedResidualPolicy, shipped_model_path
 from vicbench.rl.reward import QPReward, RLRewardWeights
 from vicbench.rl.wrappers import OBS_SCALES, RL_CONDITIONS, RLObservation, make_rl_env, rl_observation_vector
 
@@ -28,6 +28,7 @@ __all__ = [
     "SB3Policy",
     "TrainConfig",
     "TrainedPolicy",
+    "TrainedResidualPolicy",
     "make_rl_env",
     "rl_observation_vector",
     "shipped_model_path",

@@ -92,9 +92,13 @@ SHIPPED_MODEL: str = "rl_policy.zip"
 """The trained policy shipped in ``vicbench/data`` (with its ``rl_policy.json``), built-in name ``"RL"``."""
 
 
-def shipped_model_path() -> Path:
-    """Path of the shipped model file (it may be missing in a source tree without the data file)."""
-    return Path(str(importlib.resources.files("vicbench.data") / SHIPPED_MODEL))
+SHIPPED_RESIDUAL_MODEL: str = "rl_residual_policy.zip"
+"""The trained residual policy on top of OS shipped in ``vicbench/data``, built-in name ``"RL-residual"``."""
+
+
+def shipped_model_path(name: str = SHIPPED_MODEL) -> Path:
+    """Path of a shipped model file (it may be missing in a source tree without the data file)."""
+    return Path(str(importlib.resources.files("vicbench.data") / name))
 
 
 class TrainedPolicy(StiffnessPolicyBase):
@@ -178,6 +182,18 @@ class TrainedPolicy(StiffnessPolicyBase):
                 self._k = residual_stiffness(k_base, action, self._scale, self._low, self._high)
         self._count += 1
         return self._k.copy()
+
+
+class TrainedResidualPolicy(TrainedPolicy):
+    """The shipped residual model (``vicbench train --residual OS``) as a stiffness policy: built-in name
+    ``"RL-residual"``; ``path`` loads another residual ``model.zip`` (one without a residual base is refused)."""
+
+    name = "RL-residual"
+
+    def __init__(self, env: Any, path: str | Path | None = None, deterministic: bool = True) -> None:
+        super().__init__(env, shipped_model_path(SHIPPED_RESIDUAL_MODEL) if path is None else path, deterministic)
+        if self.residual is None:
+            raise ConfigError(f"RL-residual: {str(path)!r} is not a residual model (train one with --residual OS)")
 
 
 class _DecisionView:

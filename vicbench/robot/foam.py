@@ -45,6 +45,13 @@ table and provides the friction cone (Stribeck, stick-slip). Because ``d`` is
 measured from the holder, not from the layer, the penetration of that stiff
 contact does not enter the law: the force-compression curve the robot feels is
 the documented one whatever MuJoCo's contact softness.
+
+The layer touches the table at one point, the centre of its face (contact ``"face"``, the default), and while
+it touches the plant holds its face flat on the table with a torque on its two tilt joints (a stiff, damped
+rotational servo, ``conform_rate``): a foam's face conforms to the surface it is pressed on. Its slide
+then runs along the table's normal and its shear joints in the table's plane, so the table's normal force is
+the law's, and no contact point ever changes (a box resting on its corners rocks, lands on one or two of them
+and then all four, and each landing puts the layer's inertia on the table: ``docs/contact.md``).
 """
 
 from __future__ import annotations
@@ -258,12 +265,22 @@ class FoamContact:
         surface_site: site on the surface the pad presses on (its z is the surface height).
         layer_joint: slide joint of the pad's contact layer along the pad's normal (+ towards the surface).
         layer_stiffness, layer_damping: the light spring that holds the layer at rest out of contact.
+        layer_sites: sites on the layer (the centre of its face, a point along its x, one along its y) and
+        tilt_joints: its two hinge joints (about its x and y), and
+        corner_sites: four sites at the corners of the undeformed face (fixed to the holder): given all three,
+            the face is held flat on the table while it touches (see the module docstring), and :attr:`edge`
+            says when a corner of the face lies deeper below the surface than the foam's densification cap
+            (the pad bottomed out at that edge); omitted, the tilts are left to the contacts.
+        conform_rate: that servo's natural frequency times the physics step, on the layer's own rotational
+            inertia about its centre of mass, critically damped (0: no servo). The layer's inertia about the
+            hinge is larger, so the real rate is lower; the explicit step is stable below 2.
 
     After :meth:`apply`: ``compression`` (m), ``compression_rate`` (m/s), ``force`` (N, the law's value,
     0 out of contact) and ``branch`` (the hysteresis state) describe the step about to be integrated.
     """
 
     __slots__ = (
+        "_conform",
         "_face",
         "_layer_q",
         "_layer_v",
@@ -284,9 +301,42 @@ class FoamContact:
         layer_joint: int,
         layer_stiffness: float,
         layer_damping: float,
+        layer_sites: tuple[int, int, int] | None = None,
+        tilt_joints: tuple[int, int] | None = None,
+        conform_rate: float = 0.5,
+        corner_sites: tuple[int, int, int, int] | None = None,
     ) -> None:
         if model.jnt_type[layer_joint] != mujoco.mjtJoint.mjJNT_SLIDE:
             raise ConfigError("FoamContact.layer_joint: the pad's contact layer must ride on a slide joint")
+        if not (layer_sites is None) == (tilt_joints is None) == (corner_sites is None):
+            raise ConfigError(
+                "FoamContact: give layer_sites, tilt_joints and corner_sites (the face is held flat) or none of them"
+            )
+        self._conform = np.zeros(fk.FP_SIZE - fk.FP_CONFORM)
+        check_range("FoamContact.conform_rate", conform_rate, 0.0, 1.0)
+        if layer_sites is not None and tilt_joints is not None:
+            body = int(model.site_bodyid[layer_sites[0]])
+            if any(int(model.site_bodyid[s]) != body for s in layer_sites) or any(
+                model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE or int(model.jnt_bodyid[j]) != body
+                for j in tilt_joints
+            ):
+                raise ConfigError("FoamContact.layer_sites/tilt_joints: three sites and two hinges of one body")
+            omega = conform_rate / float(model.opt.timestep)
+            rot = np.zeros(9)
+            mujoco.mju_quat2Mat(rot, model.body_iquat[body])
+            rot = rot.reshape(3, 3)  # the principal axes (MuJoCo orders them by size) in the layer's frame
+            inertia = np.diag(rot @ np.diag(model.body_inertia[body]) @ rot.T)  # about the layer's x, y, z
+            k = self._conform
+            k[0] = 1.0
+            k[1:4] = layer_sites
+            k[4] = body
+            k[5], k[6] = model.jnt_dofadr[tilt_joints[0]], model.jnt_dofadr[tilt_joints[1]]
+            k[7], k[8] = inertia[0] * omega * omega, 2.0 * inertia[0] * omega
+            k[9], k[10] = inertia[1] * omega * omega, 2.0 * inertia[1] * omega
+            k[11] = -float(model.body_subtreemass[body]) * float(model.opt.gravity[2])
+            k[12] = float(np.linalg.norm(model.site_pos[layer_sites[1]] - model.site_pos[layer_sites[0]]))
+            k[13] = float(np.linalg.norm(model.site_pos[layer_sites[2]] - model.site_pos[layer_sites[0]]))
+            k[14:18] = corner_sites
         self.law = law
         self._face, self._surface = int(face_site), int(surface_site)
         self._layer_q = int(model.jnt_qposadr[layer_joint])
@@ -314,6 +364,12 @@ class FoamContact:
         return float(self.state[fk.FS_FORCE])
 
     @property
+    def edge(self) -> bool:
+        """Whether a corner of the holder's undeformed face lies below the surface by the densification cap or
+        more (the pad bottomed out at an edge; contact ``"face"`` only, else False)."""
+        return bool(self.state[fk.FS_EDGE] != 0.0)
+
+    @property
     def branch(self) -> float:
         """The hysteresis state ``z``."""
         return float(self.state[fk.FS_BRANCH])
@@ -329,11 +385,12 @@ class FoamContact:
         par[fk.FP_SURFACE_SITE] = self._surface
         par[fk.FP_LAYER_QADR] = self._layer_q
         par[fk.FP_LAYER_DADR] = self._layer_v
+        par[fk.FP_CONFORM :] = self._conform
         return par, self.state
 
     def reset(self) -> None:
         """Forget the contact history (call after ``mj_resetData``)."""
-        self.state[:] = (0.0, 0.0, 0.0, 1.0)
+        self.state[:] = (0.0, 0.0, 0.0, 1.0, 0.0)
 
     def apply(self, model: mujoco.MjModel, data: mujoco.MjData) -> float:
         """Evaluate the law at the current state (kinematics from ``mj_step1``) and write it; return the force."""
@@ -353,11 +410,55 @@ class FoamContact:
             st[fk.FS_BRANCH] = z
         else:
             f = 0.0
-            data.qfrc_applied[self._layer_v] = (
-                -self.layer_stiffness * data.qpos[self._layer_q] - self.layer_damping * data.qvel[self._layer_v]
-            )
+            rest = -self.layer_stiffness * data.qpos[self._layer_q] - self.layer_damping * data.qvel[self._layer_v]
+            if self._conform[0] != 0.0:  # the layer's weight along its slide, held by the holder
+                rest += self._conform[11] * self._layer_normal_z(data)
+            data.qfrc_applied[self._layer_v] = rest
+        if self._conform[0] != 0.0:
+            self._conform_face(model, data, depth)
+            surface_z = data.site_xpos[self._surface][2]
+            edge = 0.0
+            for k in range(4):
+                if surface_z - data.site_xpos[int(self._conform[14 + k])][2] >= self.law.cap_compression:
+                    edge = 1.0
+            st[fk.FS_EDGE] = edge
         st[fk.FS_COMPRESSION], st[fk.FS_RATE], st[fk.FS_FORCE] = depth, rate, f
         return f
+
+    def _layer_normal_z(self, data: mujoco.MjData) -> float:
+        """World z of the layer's normal (oracle of :func:`vicbench.kernels.foam.layer_normal_z`)."""
+        k, p = self._conform, data.site_xpos
+        c, i, j = int(k[1]), int(k[2]), int(k[3])
+        x0, x1 = float(p[i, 0] - p[c, 0]), float(p[i, 1] - p[c, 1])
+        y0, y1 = float(p[j, 0] - p[c, 0]), float(p[j, 1] - p[c, 1])
+        return (x0 * y1 - x1 * y0) / (float(k[12]) * float(k[13]))
+
+    def _conform_face(self, model: mujoco.MjModel, data: mujoco.MjData, depth: float) -> None:
+        """The face-conforming torque (oracle of :func:`vicbench.kernels.foam.conform_face`, the same operations)."""
+        k = self._conform
+        tx, ty = int(k[5]), int(k[6])
+        if depth <= 0.0:
+            data.qfrc_applied[tx] = 0.0
+            data.qfrc_applied[ty] = 0.0
+            return
+        p = data.site_xpos
+        c, i, j = int(k[1]), int(k[2]), int(k[3])
+        x0, x1, x2 = float(p[i, 0] - p[c, 0]), float(p[i, 1] - p[c, 1]), float(p[i, 2] - p[c, 2])
+        y0, y1, y2 = float(p[j, 0] - p[c, 0]), float(p[j, 1] - p[c, 1]), float(p[j, 2] - p[c, 2])
+        lx = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        ly = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
+        x0, x1, x2 = x0 / lx, x1 / lx, x2 / lx
+        y0, y1, y2 = y0 / ly, y1 / ly, y2 / ly
+        n0 = x1 * y2 - x2 * y1
+        n1 = x2 * y0 - x0 * y2
+        buf = self._vel
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, int(k[4]), buf, 0)
+        ex = -x0 * n1 + x1 * n0
+        ey = -y0 * n1 + y1 * n0
+        wx = x0 * buf[0] + x1 * buf[1] + x2 * buf[2]
+        wy = y0 * buf[0] + y1 * buf[1] + y2 * buf[2]
+        data.qfrc_applied[tx] = k[7] * ex - k[8] * wx
+        data.qfrc_applied[ty] = k[9] * ey - k[10] * wy
 
 
 def drop_restitution(law: FoamLaw, mass: float, speed: float, gravity: float = 0.0) -> tuple[float, float]:

@@ -23,6 +23,18 @@ from vicbench.robot.foam import FoamLaw
 from vicbench.robot.scene_params import SceneParams, SpongeContactParams
 
 SPONGE_GEOM = "sponge_pad"
+"""The pad's box: drawn, and the contact geometry of ``contact="corners"``."""
+SPONGE_CONTACT_GEOM = "sponge_contact"
+"""The contact geometry of ``contact="face"`` (the default): a small sphere whose lowest point is the centre of the
+layer's face, so that the table carries the layer at one point that never changes (no corners to land on)."""
+CONTACT_RADIUS = 1e-3
+"""Radius of :data:`SPONGE_CONTACT_GEOM`, m."""
+LAYER_SITES = ("sponge_face", "sponge_face_x", "sponge_face_y")
+"""Sites on the contact layer: the centre of its face and points along the layer's x and y from it (the face's
+orientation, which the face-conforming torque of :mod:`vicbench.robot.foam` reads)."""
+FACE_CORNER_SITES = ("pad_corner_pp", "pad_corner_pm", "pad_corner_mp", "pad_corner_mm")
+"""The corners of the pad's undeformed face, fixed to the holder: where one lies deeper below the table than the
+foam's densification cap, the pad is bottomed out at that edge (``pad_limit``; contact ``"face"``)."""
 TABLE_GEOM = "table_top"
 TCP_SITE = "tool_tcp"
 FLANGE_SITE = "flange"
@@ -83,6 +95,7 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
     # the surface, reaches the foam's densification cap; ``pad_limit`` in the record says when one carries force.
     c = params.sponge
     h = c.pad_thickness
+    sx, sy = params.tool.pad_size[0], params.tool.pad_size[1]
     skin = spec.body("sponge_skin")
     stop = [2.0 * params.timestep, 1.0]
     for axis, name, half in (
@@ -117,13 +130,30 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
             stiffness=c.shear_stiffness,
             damping=c.shear_damping,
         )
+    # The face's contact (SpongeContactParams.contact): "face", one point at the face's centre, the layer held
+    # flat on the table by the plant's face-conforming torque (vicbench.robot.foam.FoamContact); "corners", the
+    # box itself, whose flatness comes from its corner contacts (they switch as it rocks: docs/contact.md).
+    for name, pos in zip(LAYER_SITES, ([0, 0, h / 2.0], [sx / 2.0, 0, h / 2.0], [0, sy / 2.0, h / 2.0]), strict=True):
+        skin.add_site(name=name, pos=pos, size=[0.002, 0, 0])
+    skin.add_geom(
+        name=SPONGE_CONTACT_GEOM,
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        size=[CONTACT_RADIUS, 0, 0],
+        pos=[0, 0, h / 2.0 - CONTACT_RADIUS],
+        contype=0,
+        conaffinity=0,
+        group=3,
+        rgba=[1, 0, 0, 0],
+    )
 
     # Frames the controller and the tests read, as sites.
     spec.body("tool_tcp").add_site(name=TCP_SITE, size=[0.005, 0, 0], rgba=[1, 0, 0, 1])
+    for name, (ex, ey) in zip(FACE_CORNER_SITES, ((1, 1), (1, -1), (-1, 1), (-1, -1)), strict=True):
+        spec.body("tool_tcp").add_site(name=name, pos=[ex * sx / 2.0, ey * sy / 2.0, 0.0], size=[0.002, 0, 0])
     spec.body("panda_link8").add_site(name=FLANGE_SITE, size=[0.005, 0, 0], rgba=[0, 0, 1, 1])
 
     for geom in spec.geoms:
-        if geom.name not in (SPONGE_GEOM, TABLE_GEOM):
+        if geom.name not in (SPONGE_GEOM, SPONGE_CONTACT_GEOM, TABLE_GEOM):
             geom.contype = 0
             geom.conaffinity = 0
     sponge = spec.geom(SPONGE_GEOM)
@@ -137,7 +167,7 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
 
     spec.add_pair(
         name=SPONGE_PAIR,
-        geomname1=SPONGE_GEOM,
+        geomname1=SPONGE_CONTACT_GEOM if c.contact == "face" else SPONGE_GEOM,
         geomname2=TABLE_GEOM,
         condim=3,
         friction=[c.mu_static, c.mu_static, 0.005, 0.0001, 0.0001],

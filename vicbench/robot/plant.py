@@ -20,6 +20,8 @@ from vicbench.kernels import plant as pk
 from vicbench.robot.description import ARM_JOINTS, BASE_JOINTS, SKIN_LINK
 from vicbench.robot.foam import FoamContact, FoamLaw
 from vicbench.robot.mujoco_model import (
+    FACE_CORNER_SITES,
+    LAYER_SITES,
     PAD_LIMIT_JOINTS,
     SPONGE_COMPRESS_JOINT,
     SPONGE_GEOM,
@@ -82,6 +84,16 @@ class MocaPlant:
             m.joint(SPONGE_COMPRESS_JOINT).id,
             c.layer_stiffness,
             c.layer_damping,
+            **(
+                {
+                    "layer_sites": tuple(m.site(name).id for name in LAYER_SITES),
+                    "tilt_joints": (m.joint("sponge_tilt_x").id, m.joint("sponge_tilt_y").id),
+                    "conform_rate": c.conform_rate,
+                    "corner_sites": tuple(m.site(name).id for name in FACE_CORNER_SITES),
+                }
+                if c.contact == "face"
+                else {}
+            ),
         )
         self._step_args = self._kernel_step_args() if mujoco_api.AVAILABLE else None
         self.reset()
@@ -221,8 +233,11 @@ class MocaPlant:
         return -(f_local[:, :, None] * frames).sum(axis=(0, 1))
 
     def pad_limit(self) -> bool:
-        """Whether a travel or tilt limit of the pad's contact layer carried force in the last step (the foam is
-        bottomed out there: the table's force is then not the foam law's alone)."""
+        """Whether a travel or tilt limit of the pad's contact layer carried force in the last step, or (contact
+        ``"face"``) a corner of the undeformed face lay below the table by the densification cap or more
+        (:attr:`FoamContact.edge`): the foam is bottomed out there and the table's force is not the law's alone."""
+        if self.foam.edge:
+            return True
         d = self.data
         if d.nl == 0:
             return False

@@ -40,6 +40,14 @@ class SpongeContactParams:
     the surface (:func:`vicbench.robot.mujoco_model.tilt_limit`); the record's ``pad_limit`` says when one
     carries force.
 
+    Contact (``contact``): ``"face"`` (default) carries the layer on the table at one point, the centre of its
+    face, and keeps the face flat on the table by a torque the plant applies on the layer's tilt joints while it
+    touches (the foam's face conforming to the surface; :class:`vicbench.robot.foam.FoamContact`: a critically
+    damped servo of natural frequency ``conform_rate`` / timestep on the layer's rotational inertia, 0 to switch
+    it off);
+    ``"corners"`` lets the layer's box rest on the table by its corner contacts, which switch as the layer rocks
+    and carry its inertia to the table (up to 20 N off the law; ``docs/contact.md``): kept as the ablation.
+
     Shear: the layer shears against the holder along its own x and y (``shear_stiffness``, ``shear_damping``).
 
     Friction falls from ``mu_static`` at rest to ``mu_kinetic`` when sliding faster than a few
@@ -65,6 +73,8 @@ class SpongeContactParams:
     tilt_stiffness: float = declared(0.5, low=1e-3, high=1e3)
     tilt_damping: float = declared(0.005, low=0.0, high=10.0)
     friction_timeconst: float = declared(0.002, low=1e-4, high=1.0)
+    contact: str = declared("face", choices=("face", "corners"))
+    conform_rate: float = declared(0.5, low=0.0, high=1.0)
 
     def __post_init__(self) -> None:
         validate_fields(self)

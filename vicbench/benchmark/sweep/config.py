@@ -213,17 +213,20 @@ def _env_field_check(where: str, dotted: str) -> None:
 def _policy_param_names(name: str) -> set[str] | None:
     """Keyword parameters the policy ``name`` accepts, or ``None`` when it takes arbitrary ones.
 
-    ``NAME+shield`` takes the parameters of ``NAME``; the built-ins ``RL`` and ``SB3`` those of their classes.
+    ``NAME+shield`` takes the parameters of ``NAME``; the built-ins ``RL``, ``RL-residual`` and ``SB3`` those of
+    their classes.
     """
     from vicbench.optimize import StiffnessQPParams
     from vicbench.policies import registry
     from vicbench.policies.optimal import OptimalStiffness
 
     factory: Any = registry.resolve_policy(_base_policy_name(name))
-    if factory is registry.BUILTIN_POLICIES.get("RL") or factory is registry.BUILTIN_POLICIES.get("SB3"):
-        from vicbench.rl.policy import SB3Policy, TrainedPolicy
+    rl_names = ("RL", "RL-residual", "SB3")
+    if any(factory is registry.BUILTIN_POLICIES.get(n) for n in rl_names):
+        from vicbench.rl.policy import SB3Policy, TrainedPolicy, TrainedResidualPolicy
 
-        factory = TrainedPolicy if factory is registry.BUILTIN_POLICIES.get("RL") else SB3Policy
+        classes = dict(zip(rl_names, (TrainedPolicy, TrainedResidualPolicy, SB3Policy), strict=True))
+        factory = next(classes[n] for n in rl_names if factory is registry.BUILTIN_POLICIES.get(n))
     try:
         sig = inspect.signature(factory)
     except (TypeError, ValueError):
