@@ -445,6 +445,8 @@ def evaluate(recs: dict[tuple[str, str], list[EpisodeRecord]], impact_note: str 
         f"bias HS {_fmt(b_hs, 'N')}; stick-slip (RMS of high-passed F_x) HS {_fmt(ss['HS'], 'N')}, "
         f"LS {_fmt(ss['LS'], 'N')}, OS {_fmt(ss['OS'], 'N')}",
         b_hs > 3.0 and ss["HS"] > 1.5 * max(ss["LS"], ss["OS"]),
+        "where the stick-slip comes from, by ablation (the pad's contact, the friction law): the section "
+        "*Where the nominal stick-slip comes from* below",
     )
     r_ls, r_hs, r_os = rmse("LS", "nominal"), rmse("HS", "nominal"), rmse("OS", "nominal")
     free_k = []
@@ -698,6 +700,9 @@ def main() -> None:
     thickness_md = HERE / "thickness/thickness.md"
     if thickness_md.is_file():  # written by experiments/thickness_study.py
         lines += ["", thickness_md.read_text().strip()]
+    stick_md = HERE / "stick_slip/stick_slip.md"
+    if stick_md.is_file():  # written by experiments/stick_slip_ablation.py (finding 2's stick-slip, by ablation)
+        lines += ["", stick_md.read_text().strip()]
     lines += [
         "",
         "## Extension: OS with the damping the controller applies",

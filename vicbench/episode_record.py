@@ -66,7 +66,8 @@ RECORD_FIELDS: tuple[RecordField, ...] = (
         "b",
         "1",
         False,
-        "a travel or tilt limit of the pad's contact layer carried force (the foam is bottomed out)",
+        "a travel or tilt limit of the pad's contact layer carried force, or a corner of the undeformed face lay "
+        "below the table by the densification cap (the foam is bottomed out)",
     ),
 )
 """The per-tick arrays, declared once: they drive the record's validation, its file's units header, the

@@ -239,7 +239,8 @@ def observe(
     ``noise`` (7,): the torque sensors' error added to the applied arm torque. ``efc_force``,
     ``efc_address``, ``contact_frame``, ``n_contacts``: MuJoCo's contacts after the step
     (:func:`contact_force` sums them into ``f_true``); ``foam_state``: the plant's foam law state
-    (``kernels.foam.FS_*``); ``pad_limit``: whether a limit of the pad's layer carried force. Returns -1, or
+    (``kernels.foam.FS_*``); ``pad_limit``: whether a limit of the pad's layer carried force or an edge of the pad
+    bottomed out. Returns -1, or
     the axis (0, 1, 2) on which the safety signal exceeded F_max (the largest excess).
     """
     contact_force(efc_force, efc_address, contact_frame, n_contacts, f_true)

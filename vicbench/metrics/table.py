@@ -152,8 +152,9 @@ METRICS: tuple[MetricSpec, ...] = (
         "pad_limit_ticks",
         "1",
         "int",
-        "Ticks on which a travel or tilt limit of the pad's contact layer carried force (``record.pad_limit``: "
-        "the foam bottomed out, so the table force was not the foam law's alone).",
+        "Ticks on which a travel or tilt limit of the pad's contact layer carried force or a corner of the pad's "
+        "undeformed face lay below the table by the densification cap (``record.pad_limit``: the foam bottomed "
+        "out, so the table force was not the foam law's alone).",
     ),
     MetricSpec(
         "foam_law_gap",

@@ -92,7 +92,8 @@ def build_moca_spec(params: SceneParams) -> mujoco.MjSpec:
     # the law's even when the holder is tipped; the shear springs then carry only the friction.
     # Every limit of the layer is where the foam is bottomed out (docs/design.md sec. 6b), stiff as a rigid stop:
     # the slide at COMPRESS_TRAVEL of the thickness, a tilt where an edge of the pad, with the face's centre on
-    # the surface, reaches the foam's densification cap; ``pad_limit`` in the record says when one carries force.
+    # the surface, reaches the foam's densification cap; ``pad_limit`` in the record says when one carries force
+    # (or, contact "face", when a corner of the undeformed face is below the table by that cap: FACE_CORNER_SITES).
     c = params.sponge
     h = c.pad_thickness
     sx, sy = params.tool.pad_size[0], params.tool.pad_size[1]

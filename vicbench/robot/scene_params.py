@@ -37,8 +37,9 @@ class SpongeContactParams:
     its compression slide then runs along the table's normal: the table's normal force is the law's however
     the holder is tipped. The layer's stops are where the foam is bottomed out: the slide at 95 % of the
     thickness, a tilt where an edge of the pad reaches the foam's densification cap with the face's centre on
-    the surface (:func:`vicbench.robot.mujoco_model.tilt_limit`); the record's ``pad_limit`` says when one
-    carries force.
+    the surface (:func:`vicbench.robot.mujoco_model.tilt_limit`); and (contact ``"face"``) an edge is bottomed
+    out when a corner of the undeformed face lies below the table by the densification cap or more. The record's
+    ``pad_limit`` says when a stop carries force or an edge is bottomed out.
 
     Contact (``contact``): ``"face"`` (default) carries the layer on the table at one point, the centre of its
     face, and keeps the face flat on the table by a torque the plant applies on the layer's tilt joints while it
