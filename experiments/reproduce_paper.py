@@ -700,7 +700,7 @@ def main() -> None:
     thickness_md = HERE / "thickness/thickness.md"
     if thickness_md.is_file():  # written by experiments/thickness_study.py
         lines += ["", thickness_md.read_text().strip()]
-    stick_md = HERE / "stick_slip/stick_slip.md"
+    stick_md = HERE / "stick_slip.md"
     if stick_md.is_file():  # written by experiments/stick_slip_ablation.py (finding 2's stick-slip, by ablation)
         lines += ["", stick_md.read_text().strip()]
     lines += [

@@ -8,11 +8,11 @@ runs them), in three variants of the scene, each one change from the shipped one
 * ``constant_mu``: the shipped contact with a constant friction coefficient (no Stribeck law).
 
 For each: the REPORT's stick-slip measure (RMS of ``F_x`` minus its centred 0.2 s moving mean, over undisturbed
-contact with ``F_d,z > 5`` N, :func:`experiments.reproduce_paper` finding 2), the metrics' ``stick_events_x``,
-``foam_law_gap`` and the F_z bias. Writes ``--out/stick_slip.md`` and ``.csv`` (the REPORT includes the
+contact with ``F_d,z > 5`` N, finding 2 of ``experiments/reproduce_paper.py``), the metrics' ``stick_events_x``,
+``foam_law_gap`` and the F_z bias. Writes a Markdown table and a CSV into ``--out`` (the REPORT includes the
 Markdown) and ends with ``RESULT {json}``.
 
-    python experiments/stick_slip_ablation.py [--seeds 3] [--workers 2] [--out experiments/stick_slip]
+    python experiments/stick_slip_ablation.py [--seeds 3] [--workers 2] [--out experiments]
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--out", type=Path, default=HERE / "stick_slip")
+    ap.add_argument("--out", type=Path, default=HERE)
     a = ap.parse_args()
     jobs = [(v, p, s) for v in VARIANTS for p in POLICIES for s in range(a.seeds)]
     t0 = time.perf_counter()

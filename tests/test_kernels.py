@@ -197,8 +197,16 @@ def test_saturation_is_the_oracles():
 
 
 def test_closed_loop_kernel_follows_the_numpy_closed_loop():
-    """2 s pressing on the table and moving: kernel and NumPy closed loops stay within 1e-9 of each other."""
-    a, b = ClosedLoop(), ClosedLoop(controller_class=NumpyImpedanceController)
+    """2 s pressing on the table and moving: kernel and NumPy closed loops stay within 1e-9 of each other.
+
+    With a constant friction coefficient: under the Stribeck law this drag (5 cm/s at 500 N/m) sticks and slips
+    (60 stick phases in its last 1.5 s),
+    and each stick-slip transition turns the controllers' last-bit differences into a different trajectory
+    (1e-6 rad after 2 s), which says nothing about the controllers."""
+    from vicbench.robot.scene_params import SceneParams
+
+    scene = SceneParams(stribeck_friction=False)
+    a, b = ClosedLoop(scene), ClosedLoop(scene, controller_class=NumpyImpedanceController)
     x0, r0 = a.tcp_pose()
     for i in range(2000):
         x_d = np.array([x0[0] - 5e-5 * i, x0[1], a.plant.table_height - 0.03])

@@ -36,8 +36,17 @@ def _env(condition, decision_every, seconds=5.0, **kwargs):
     return gym.make(vicbench.ENV_IDS[condition], decision_every=decision_every, max_episode_seconds=seconds, **kwargs)
 
 
-@pytest.mark.parametrize(("condition", "decision_every"), [("nominal", 20), ("disturbed", 1), ("disturbed", 20)])
-@pytest.mark.parametrize("proposer", [TankDrainer, RandomStiffness])
+# Random proposals drawn anew every tick average out: on the disturbed program's first 5 s they never bring the
+# tank near eps (tank minimum 0.41 J on seeds 0-3, eps 0.40), so that case would prove nothing and is left out.
+CASES = [
+    (proposer, condition, every)
+    for proposer in (TankDrainer, RandomStiffness)
+    for condition, every in (("nominal", 20), ("disturbed", 1), ("disturbed", 20))
+    if not (proposer is RandomStiffness and every == 1)
+]
+
+
+@pytest.mark.parametrize(("proposer", "condition", "decision_every"), CASES)
 def test_lower_only_shield_holds_the_tank_and_never_stiffens(condition, decision_every, proposer):
     env = _env(condition, decision_every)
     eps = env.unwrapped.params.qp.eps
