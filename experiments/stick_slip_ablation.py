@@ -81,20 +81,26 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=HERE)
+    ap.add_argument("--report-only", action="store_true", help="only rewrite the table from the saved CSV")
     a = ap.parse_args()
-    jobs = [(v, p, s) for v in VARIANTS for p in POLICIES for s in range(a.seeds)]
     t0 = time.perf_counter()
-    with mp.get_context("spawn").Pool(a.workers) as pool:
-        rows = []
-        for i, row in enumerate(pool.imap_unordered(episode, jobs), 1):
-            rows.append(row)
-            print(f"[{i}/{len(jobs)}] {row}", flush=True)
-    df = pd.DataFrame(rows).sort_values(["variant", "policy", "seed"])
+    if a.report_only:
+        df = pd.read_csv(a.out / "stick_slip.csv")
+        a.seeds = int(df["seed"].nunique())
+    else:
+        jobs = [(v, p, s) for v in VARIANTS for p in POLICIES for s in range(a.seeds)]
+        with mp.get_context("spawn").Pool(a.workers) as pool:
+            rows = []
+            for i, row in enumerate(pool.imap_unordered(episode, jobs), 1):
+                rows.append(row)
+                print(f"[{i}/{len(jobs)}] {row}", flush=True)
+        df = pd.DataFrame(rows).sort_values(["variant", "policy", "seed"])
     mean = df.groupby(["variant", "policy"], sort=False)[
         ["stick_slip", "stick_events_x", "force_bias_z", "force_rmse_z", "foam_law_gap"]
     ].mean()
     a.out.mkdir(parents=True, exist_ok=True)
-    df.to_csv(a.out / "stick_slip.csv", index=False)
+    if not a.report_only:
+        df.to_csv(a.out / "stick_slip.csv", index=False)
     cell = {v: {p: mean.loc[(v, p)] for p in POLICIES} for v in VARIANTS}
     lines = [
         "### Where the nominal stick-slip comes from (ablation)",
@@ -114,6 +120,17 @@ def main() -> None:
         events = " / ".join(f"{c[p]['stick_events_x']:.0f}" for p in POLICIES)
         gap = max(c[p]["foam_law_gap"] for p in POLICIES)
         lines.append(f"| {names[v]} | {slips} | {events} | {c['HS']['force_bias_z']:+.1f} | {gap:.1f} |")
+    f, c, k = cell["face"], cell["corners"], cell["constant_mu"]
+    lines += [
+        "",
+        f"The box on its corners gives HS {c['HS']['stick_slip']:.2f} N of stick-slip, the shipped face "
+        f"{f['HS']['stick_slip']:.2f} N: HS's stick-slip was the box rocking on its corners (its F_z bias, "
+        f"{c['HS']['force_bias_z']:+.1f} against {f['HS']['force_bias_z']:+.1f} N, is the same). What is left is the "
+        f"friction law's: with a constant coefficient LS's stick-slip falls from {f['LS']['stick_slip']:.2f} to "
+        f"{k['LS']['stick_slip']:.2f} N ({f['LS']['stick_events_x']:.0f} -> {k['LS']['stick_events_x']:.0f} stick "
+        "events). On the face the compliant LS sticks and slips more than HS: finding 2's stick-slip half is not "
+        "reproduced (docs/contact.md, *Stick-slip without the corners*).",
+    ]
     (a.out / "stick_slip.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print("\n".join(lines))
     result = {f"{v}_{p}_stick_slip": round(float(cell[v][p]["stick_slip"]), 3) for v in VARIANTS for p in POLICIES}
