@@ -62,16 +62,20 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
     )
 
 
-def parse_variant(text: str) -> tuple[str, dict[str, float | str]]:
-    """``NAME:key=value,key=value`` (dotted parameter keys; numbers, else strings) -> (name, params)."""
+def parse_variant(text: str) -> tuple[str, dict[str, float | str | bool]]:
+    """``NAME:key=value,key=value`` (dotted parameter keys; true/false, numbers, else strings) -> (name, params)."""
     name, _, body = text.partition(":")
-    params: dict[str, float | str] = {}
+    params: dict[str, float | str | bool] = {}
     for item in filter(None, body.split(",")):
         key, _, value = item.partition("=")
+        word = value.strip()
+        if word in ("true", "false", "True", "False"):
+            params[key.strip()] = word.lower() == "true"
+            continue
         try:
-            params[key.strip()] = float(value)
+            params[key.strip()] = float(word)
         except ValueError:
-            params[key.strip()] = value.strip()
+            params[key.strip()] = word
     return name, params
 
 

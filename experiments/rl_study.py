@@ -19,7 +19,11 @@ writes:
   tank-draining adversary.
 
     python experiments/rl_study.py [--curves-dir experiments] [--report experiments/REPORT_rl.md] \\
-        [--ablation runs/ablation_nominal.json ...] [--bench-model runs/rl_long/ppo-s0/model.zip --bench-out DIR]
+        [--curve-plant NAME] [--ablation runs/ablation_nominal.json ...] \\
+        [--bench-model runs/rl_long/ppo-s0/model.zip [--bench-residual-model MODEL] --bench-out DIR]
+
+``--curve-plant`` names the simulation the runs were evaluated on; the references cache
+(``rl_references.json``) records it, and a cache of another simulation is never used or overwritten.
 
 Ends with one line ``RESULT {json}``.
 """
@@ -83,12 +87,17 @@ def references(
     checkout of the commit the runs trained on); then the cache must hold it, so curves and references always
     come from the same simulation."""
     key = {"conditions": conditions, "episodes": episodes, "eval_seconds": eval_seconds, "decision_every": 20}
-    if plant != "current":
-        key["plant"] = plant
+    key["plant"] = plant
     if cache.is_file():
         data = json.loads(cache.read_text(encoding="utf-8"))
         if data.get("key") == key:
             return data["refs"]
+        held = data.get("key", {}).get("plant")
+        if held is not None and held != plant:  # never overwrite references of another simulation
+            raise SystemExit(
+                f"rl_study: {cache} holds references for plant {held!r}, not {plant!r}: pass --curve-plant with that "
+                "name if the curves come from it, or move the file"
+            )
     if plant != "current":
         raise SystemExit(
             f"rl_study: no references for plant {plant!r} in {cache} (key {key}); compute them in a checkout of "
@@ -369,6 +378,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--bench-seconds", type=float, help="cap the benchmark's episodes (quick checks only)")
     args = ap.parse_args()
+    if args.bench_residual_model is not None and args.bench_model is None:
+        ap.error("--bench-residual-model needs --bench-model")
 
     paths = sorted(args.curves_dir.glob("rl_curve_*.csv"))
     curves = [read_curve(p) for p in paths]
@@ -416,7 +427,9 @@ def main() -> None:
             "### The shield against the tank-draining adversary",
             "",
             _adversary_table(),
-            "### RL, RL+shield, RL+shield-lower, OS, LS, HS",
+            "### RL, RL+shield, RL+shield-lower"
+            + ("" if args.bench_residual_model is None else ", RL-residual, RL-residual+shield")
+            + ", OS, LS, HS",
             "",
             f"Model `{args.bench_model}`"
             + ("" if args.bench_residual_model is None else f", residual model `{args.bench_residual_model}`")

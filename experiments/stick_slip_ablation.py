@@ -121,15 +121,30 @@ def main() -> None:
         gap = max(c[p]["foam_law_gap"] for p in POLICIES)
         lines.append(f"| {names[v]} | {slips} | {events} | {c['HS']['force_bias_z']:+.1f} | {gap:.1f} |")
     f, c, k = cell["face"], cell["corners"], cell["constant_mu"]
+    ss = {v: {p: float(cell[v][p]["stick_slip"]) for p in POLICIES} for v in VARIANTS}
+    bias_moved = abs(float(c["HS"]["force_bias_z"]) - float(f["HS"]["force_bias_z"]))
+    corners_cause = ss["corners"]["HS"] > 2.0 * ss["face"]["HS"]
+    law_cause = ss["constant_mu"]["LS"] < 0.5 * ss["face"]["LS"]
+    reproduced = ss["face"]["HS"] > 1.5 * max(ss["face"]["LS"], ss["face"]["OS"])  # finding 2's own test
     lines += [
         "",
-        f"The box on its corners gives HS {c['HS']['stick_slip']:.2f} N of stick-slip, the shipped face "
-        f"{f['HS']['stick_slip']:.2f} N: HS's stick-slip was the box rocking on its corners (its F_z bias, "
-        f"{c['HS']['force_bias_z']:+.1f} against {f['HS']['force_bias_z']:+.1f} N, is the same). What is left is the "
-        f"friction law's: with a constant coefficient LS's stick-slip falls from {f['LS']['stick_slip']:.2f} to "
-        f"{k['LS']['stick_slip']:.2f} N ({f['LS']['stick_events_x']:.0f} -> {k['LS']['stick_events_x']:.0f} stick "
-        "events). On the face the compliant LS sticks and slips more than HS: finding 2's stick-slip half is not "
-        "reproduced (docs/contact.md, *Stick-slip without the corners*).",
+        f"The box on its corners gives HS {ss['corners']['HS']:.2f} N of stick-slip, the shipped face "
+        f"{ss['face']['HS']:.2f} N: "
+        + (
+            "HS's stick-slip came from the box on its corners"
+            if corners_cause
+            else "the contact geometry does not explain HS's stick-slip"
+        )
+        + f" (HS's F_z bias {c['HS']['force_bias_z']:+.1f} against {f['HS']['force_bias_z']:+.1f} N, "
+        + ("the same" if bias_moved < 1.0 else "not the same")
+        + f"). With a constant friction coefficient LS's stick-slip goes from {ss['face']['LS']:.2f} to "
+        f"{ss['constant_mu']['LS']:.2f} N ({f['LS']['stick_events_x']:.0f} -> {k['LS']['stick_events_x']:.0f} stick "
+        "events): "
+        + ("what is left on the face is the friction law's. " if law_cause else "the friction law is not its cause. ")
+        + ("On the face LS sticks and slips more than HS. " if ss["face"]["LS"] > ss["face"]["HS"] else "")
+        + "Finding 2's stick-slip half is "
+        + ("reproduced" if reproduced else "not reproduced")
+        + " on the shipped contact (docs/contact.md, *Stick-slip without the corners*).",
     ]
     (a.out / "stick_slip.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     print("\n".join(lines))

@@ -153,8 +153,9 @@ COMMANDS: dict[str, Exercise] = {
         Exercise("elsewhere", note="test_tuning.py::test_the_plugin_example_of_the_docs_tunes (2 trials, 2 s)")
     ),
     (
-        "vicbench train --algo sac --condition random --steps 30000 --seed 0 --envs 2 --out runs/rl_ship "
-        "--eval-every 6000 --eval-episodes 1 --eval-conditions nominal,disturbed --checkpoint-every 3000"
+        "vicbench train --algo ppo --condition random --steps 1000000 --seed 2 --envs 2 --out runs/rl_long/ppo-s2 "
+        "--eval-every 50000 --eval-episodes 5 --eval-conditions nominal,disturbed,random --checkpoint-every 10000 "
+        "--n-steps 1024 --eval-workers 2"
     ): Exercise("elsewhere", note="test_the_training_command"),
 }
 
@@ -293,14 +294,24 @@ def test_teach_learn_and_plot_the_reference(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_the_training_command(tmp_path: Path) -> None:
-    """``vicbench train`` as documented, 40 decisions instead of 30000, 0.4 s episodes, one process."""
+    """``vicbench train`` as documented (the shipped PPO's command), 40 decisions instead of 1 000 000, 20-decision
+    rollouts, 0.4 s episodes, one process, one evaluation episode."""
     pytest.importorskip("stable_baselines3")
     command = next(c for c in COMMANDS if c.startswith("vicbench train"))
     words = shlex.split(command)
-    cheap = {"--steps": "40", "--envs": "1", "--eval-every": "40", "--checkpoint-every": "20", "--out": "rl"}
+    cheap = {
+        "--steps": "40",
+        "--envs": "1",
+        "--eval-every": "40",
+        "--eval-episodes": "1",
+        "--checkpoint-every": "20",
+        "--n-steps": "20",
+        "--eval-workers": "1",
+        "--out": "rl",
+    }
     for flag, value in cheap.items():
         words[words.index(flag) + 1] = value
-    extra = ["--learning-starts", "20", "--episode-seconds", "0.4", "--eval-seconds", "0.2", "--no-progress"]
+    extra = ["--batch-size", "20", "--episode-seconds", "0.4", "--eval-seconds", "0.2", "--no-progress"]
     _run([*_argv(shlex.join(words)), *extra], tmp_path)
     assert (tmp_path / "rl" / "model.zip").is_file()
 

@@ -192,3 +192,30 @@ def test_mujoco_called_from_compiled_code_is_the_bindings_call():
         mujoco.mj_objectVelocity(m, b, mujoco.mjtObj.mjOBJ_BODY, 1, expected, 0)
         mujoco.mj_step2(m, b)
     assert a.ncon > 0 and a.qpos.tobytes() == b.qpos.tobytes() and buf.tobytes() == expected.tobytes()
+
+
+def test_the_edge_flag_fires_when_the_tipped_holder_bottoms_an_edge_the_same_in_both_paths():
+    """The holder tipped 40 deg about its y and pressed onto the table: a corner of the undeformed face goes below
+    the table by the densification cap, so ``FoamContact.edge`` and ``pad_limit`` fire; the compiled step and the
+    bindings step agree bit for bit on every tick (the edge flag is part of the foam state compared)."""
+    scene = SceneParams()
+    compiled, bindings = ClosedLoop(scene), ClosedLoop(scene)
+    x0, r0 = compiled.tcp_pose()
+    a = np.radians(40.0)
+    r_d = r0 @ np.array([[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]])
+    x_d = np.array([x0[0] + 0.1, x0[1], compiled.plant.params.table_height - 0.01])
+    k = np.full(3, 1000.0)
+    edges, limits = 0, 0
+    for _ in range(2500):
+        for loop in (compiled, bindings):
+            loop.controller.compute_into(*loop.kernel_args()[:2], x_d, r_d, k, *loop.kernel_args()[2:])
+        compiled.plant.step()
+        bindings.plant.step_bindings()
+        a_, b_ = compiled.plant, bindings.plant
+        for name in ("qpos", "qvel", "qfrc_applied"):
+            assert getattr(a_.data, name).tobytes() == getattr(b_.data, name).tobytes(), name
+        assert a_.foam.state.tobytes() == b_.foam.state.tobytes()
+        edges += a_.foam.edge
+        limits += a_.pad_limit() and a_.foam.edge
+    assert edges > 100, edges
+    assert limits == edges  # pad_limit says so whenever the edge is bottomed out

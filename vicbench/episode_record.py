@@ -67,7 +67,7 @@ RECORD_FIELDS: tuple[RecordField, ...] = (
         "1",
         False,
         "a travel or tilt limit of the pad's contact layer carried force, or a corner of the undeformed face lay "
-        "below the table by the densification cap (the foam is bottomed out)",
+        "below the table by the densification cap (the foam is bottomed out; the law alone does not describe it)",
     ),
 )
 """The per-tick arrays, declared once: they drive the record's validation, its file's units header, the

@@ -1,8 +1,9 @@
 """The sponge's foam law and its contact layer, compiled (between ``mj_step1`` and ``mj_step2``).
 
 Oracle: :mod:`vicbench.robot.foam` (``FoamLaw.force``/``next_branch`` and ``FoamContact.apply``): the same
-expressions in the same order, so the force, the hysteresis state and the layer's generalised force agree
-bit for bit (``tests/test_foam.py``). The law's constants are one flat array (``FP_*``, filled by
+expressions in the same order, so the force, the hysteresis state, the edge flag and the generalised forces
+on the layer's slide and tilt joints agree bit for bit (the law: ``tests/test_foam.py``; the plant step with
+the face-conforming torque: ``tests/test_plant.py``). The law's constants are one flat array (``FP_*``, filled by
 :meth:`vicbench.robot.foam.FoamContact.kernel_args`), its running state another (``FS_*``, the very array
 behind ``FoamContact.compression``/``compression_rate``/``force``/``branch``).
 """
@@ -33,7 +34,7 @@ FP_FACE_SITE = 12  # site at the undeformed contact face
 FP_SURFACE_SITE = 13  # site on the table surface
 FP_LAYER_QADR = 14  # the layer joint's qpos address
 FP_LAYER_DADR = 15  # and its dof address
-FP_CONFORM = 16  # 1: hold the layer's face flat on the table while it touches (contact "face")
+FP_CONFORM = 16  # 1: contact "face": the face-conforming torque (its gains may be 0), the weight preload, the edge flag
 FP_LAYER_SITE = 17  # site at the centre of the layer's face
 FP_LAYER_X_SITE = 18  # site along the layer's x from it
 FP_LAYER_Y_SITE = 19  # site along the layer's y from it
@@ -102,7 +103,8 @@ def apply_foam(
     state: np.ndarray,
     buf: np.ndarray,
 ) -> float:
-    """The law at the current state (kinematics from ``mj_step1``), written into the layer joint; the force."""
+    """The law at the current state (kinematics from ``mj_step1``), written into the layer joint (and, contact
+    ``"face"``, the face-conforming torque into the tilt joints and the edge flag into the state); the force."""
     face = int(par[FP_FACE_SITE])
     surface = int(par[FP_SURFACE_SITE])
     layer_v = int(par[FP_LAYER_DADR])

@@ -154,7 +154,7 @@ METRICS: tuple[MetricSpec, ...] = (
         "int",
         "Ticks on which a travel or tilt limit of the pad's contact layer carried force or a corner of the pad's "
         "undeformed face lay below the table by the densification cap (``record.pad_limit``: the foam bottomed "
-        "out, so the table force was not the foam law's alone).",
+        "out there, where the foam law alone does not describe the pad).",
     ),
     MetricSpec(
         "foam_law_gap",

@@ -193,7 +193,8 @@ class TrainedResidualPolicy(TrainedPolicy):
     def __init__(self, env: Any, path: str | Path | None = None, deterministic: bool = True) -> None:
         super().__init__(env, shipped_model_path(SHIPPED_RESIDUAL_MODEL) if path is None else path, deterministic)
         if self.residual is None:
-            raise ConfigError(f"RL-residual: {str(path)!r} is not a residual model (train one with --residual OS)")
+            where = shipped_model_path(SHIPPED_RESIDUAL_MODEL) if path is None else path
+            raise ConfigError(f"RL-residual: {str(where)!r} is not a residual model (train one with --residual OS)")
 
 
 class _DecisionView:

@@ -37,7 +37,7 @@ is ``F_e``, and a drop of a rigid body on the pad has the restitution the law
 predicts (:func:`drop_restitution`, an ODE integration of the law alone).
 
 How the plant applies it (:class:`FoamContact`): the pad's contact layer
-(``sponge_skin``) rides on a slide joint along the tool axis; the law's force
+(``sponge_skin``) rides on a slide joint along its own normal; the law's force
 is written each physics step into that joint's generalised force, so it acts
 between holder and layer with equal and opposite forces, and the layer rests
 on the table through a *stiff* MuJoCo contact that carries this force to the
@@ -271,12 +271,14 @@ class FoamContact:
             the face is held flat on the table while it touches (see the module docstring), and :attr:`edge`
             says when a corner of the face lies deeper below the surface than the foam's densification cap
             (the pad bottomed out at that edge); omitted, the tilts are left to the contacts.
-        conform_rate: that servo's natural frequency times the physics step, on the layer's own rotational
-            inertia about its centre of mass, critically damped (0: no servo). The layer's inertia about the
-            hinge is larger, so the real rate is lower; the explicit step is stable below 2.
+        conform_rate: that servo's natural frequency times the physics step, critically damped, both on the
+            layer's own rotational inertia about its centre of mass (0: no servo). About the hinge (the face's
+            centre, h/2 from it) the inertia is larger, so the real rate is lower and the damping ratio below 1
+            (about 0.83 and 0.90 about x and y at 30 mm, 0.61 about x at 80 mm); the explicit step is stable below 2.
 
     After :meth:`apply`: ``compression`` (m), ``compression_rate`` (m/s), ``force`` (N, the law's value,
-    0 out of contact) and ``branch`` (the hysteresis state) describe the step about to be integrated.
+    0 out of contact), ``branch`` (the hysteresis state) and :attr:`edge` describe the step about to be
+    integrated.
     """
 
     __slots__ = (
@@ -344,8 +346,8 @@ class FoamContact:
         self.layer_stiffness, self.layer_damping = float(layer_stiffness), float(layer_damping)
         self._vel = np.zeros(6)
         self.state = np.zeros(fk.FS_SIZE)
-        """The running state (``kernels.foam.FS_*``): compression, its rate, force, branch; the compiled plant
-        step writes it in place."""
+        """The running state (``kernels.foam.FS_*``): compression, its rate, force, branch, the edge flag; the
+        compiled plant step writes it in place."""
         self.reset()
 
     @property

@@ -24,7 +24,6 @@ from vicbench.robot.mujoco_model import (
     LAYER_SITES,
     PAD_LIMIT_JOINTS,
     SPONGE_COMPRESS_JOINT,
-    SPONGE_GEOM,
     SPONGE_PAIR,
     TABLE_GEOM,
     TCP_SITE,
@@ -58,7 +57,6 @@ class MocaPlant:
         self._table_act = m.actuator("table_lift_pos").id
         self._table_qadr = m.jnt_qposadr[m.joint("table_lift").id]
         self._table_dadr = m.jnt_dofadr[m.joint("table_lift").id]
-        self._sponge = m.geom(SPONGE_GEOM).id
         self._table = m.geom(TABLE_GEOM).id
         self._pair = m.pair(SPONGE_PAIR).id
         self._tcp_site = m.site(TCP_SITE).id

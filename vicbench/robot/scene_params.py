@@ -33,7 +33,8 @@ class SpongeContactParams:
     (measured by ``experiments/contact_ablation.py``); out of contact a light spring (``layer_stiffness`` N/m,
     ``layer_damping`` N s/m) holds the layer at its rest position on the holder. The layer first tilts against
     the holder about the centre of the pad's face, about tool x and y (``tilt_stiffness`` N m/rad,
-    ``tilt_damping`` N m s/rad), so its face lies flat on the table as a foam's does when the holder tilts, and
+    ``tilt_damping`` N m s/rad), so that its face can lie flat on the table as a foam's does when the holder
+    tilts (held there by the face-conforming torque below, or, contact ``"corners"``, by the box's corners), and
     its compression slide then runs along the table's normal: the table's normal force is the law's however
     the holder is tipped. The layer's stops are where the foam is bottomed out: the slide at 95 % of the
     thickness, a tilt where an edge of the pad reaches the foam's densification cap with the face's centre on
@@ -44,8 +45,8 @@ class SpongeContactParams:
     Contact (``contact``): ``"face"`` (default) carries the layer on the table at one point, the centre of its
     face, and keeps the face flat on the table by a torque the plant applies on the layer's tilt joints while it
     touches (the foam's face conforming to the surface; :class:`vicbench.robot.foam.FoamContact`: a critically
-    damped servo of natural frequency ``conform_rate`` / timestep on the layer's rotational inertia, 0 to switch
-    it off);
+    damped servo of natural frequency ``conform_rate`` / timestep on the layer's rotational inertia about its
+    centre of mass, 0 to switch it off);
     ``"corners"`` lets the layer's box rest on the table by its corner contacts, which switch as the layer rocks
     and carry its inertia to the table (up to 20 N off the law; ``docs/contact.md``): kept as the ablation.
 
