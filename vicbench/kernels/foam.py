@@ -138,15 +138,25 @@ def apply_foam(
 
 
 @kernel
-def layer_normal_z(site_xpos: np.ndarray, par: np.ndarray) -> float:
-    """World z of the layer's normal (its +z, towards the table: about -1 while the tool points down)."""
+def layer_axes(site_xpos: np.ndarray, par: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """The layer's x and y directions in the world, unnormalised: its x and y sites minus its face's centre."""
     c = int(par[FP_LAYER_SITE])
     i = int(par[FP_LAYER_X_SITE])
     j = int(par[FP_LAYER_Y_SITE])
-    x0 = site_xpos[i, 0] - site_xpos[c, 0]
-    x1 = site_xpos[i, 1] - site_xpos[c, 1]
-    y0 = site_xpos[j, 0] - site_xpos[c, 0]
-    y1 = site_xpos[j, 1] - site_xpos[c, 1]
+    return (
+        site_xpos[i, 0] - site_xpos[c, 0],
+        site_xpos[i, 1] - site_xpos[c, 1],
+        site_xpos[i, 2] - site_xpos[c, 2],
+        site_xpos[j, 0] - site_xpos[c, 0],
+        site_xpos[j, 1] - site_xpos[c, 1],
+        site_xpos[j, 2] - site_xpos[c, 2],
+    )
+
+
+@kernel
+def layer_normal_z(site_xpos: np.ndarray, par: np.ndarray) -> float:
+    """World z of the layer's normal (its +z, towards the table: about -1 while the tool points down)."""
+    x0, x1, _, y0, y1, _ = layer_axes(site_xpos, par)
     return (x0 * y1 - x1 * y0) / (par[FP_LAYER_X_LENGTH] * par[FP_LAYER_Y_LENGTH])
 
 
@@ -172,15 +182,7 @@ def conform_face(
         qfrc_applied[tx] = 0.0
         qfrc_applied[ty] = 0.0
         return
-    c = int(par[FP_LAYER_SITE])
-    i = int(par[FP_LAYER_X_SITE])
-    j = int(par[FP_LAYER_Y_SITE])
-    x0 = site_xpos[i, 0] - site_xpos[c, 0]
-    x1 = site_xpos[i, 1] - site_xpos[c, 1]
-    x2 = site_xpos[i, 2] - site_xpos[c, 2]
-    y0 = site_xpos[j, 0] - site_xpos[c, 0]
-    y1 = site_xpos[j, 1] - site_xpos[c, 1]
-    y2 = site_xpos[j, 2] - site_xpos[c, 2]
+    x0, x1, x2, y0, y1, y2 = layer_axes(site_xpos, par)
     lx = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
     ly = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
     x0, x1, x2 = x0 / lx, x1 / lx, x2 / lx

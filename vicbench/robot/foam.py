@@ -427,12 +427,18 @@ class FoamContact:
         st[fk.FS_COMPRESSION], st[fk.FS_RATE], st[fk.FS_FORCE] = depth, rate, f
         return f
 
-    def _layer_normal_z(self, data: mujoco.MjData) -> float:
-        """World z of the layer's normal (oracle of :func:`vicbench.kernels.foam.layer_normal_z`)."""
+    def _layer_axes(self, data: mujoco.MjData) -> tuple[float, float, float, float, float, float]:
+        """The layer's x and y directions, unnormalised (oracle of :func:`vicbench.kernels.foam.layer_axes`)."""
         k, p = self._conform, data.site_xpos
         c, i, j = int(k[1]), int(k[2]), int(k[3])
-        x0, x1 = float(p[i, 0] - p[c, 0]), float(p[i, 1] - p[c, 1])
-        y0, y1 = float(p[j, 0] - p[c, 0]), float(p[j, 1] - p[c, 1])
+        x0, x1, x2 = float(p[i, 0] - p[c, 0]), float(p[i, 1] - p[c, 1]), float(p[i, 2] - p[c, 2])
+        y0, y1, y2 = float(p[j, 0] - p[c, 0]), float(p[j, 1] - p[c, 1]), float(p[j, 2] - p[c, 2])
+        return x0, x1, x2, y0, y1, y2
+
+    def _layer_normal_z(self, data: mujoco.MjData) -> float:
+        """World z of the layer's normal (oracle of :func:`vicbench.kernels.foam.layer_normal_z`)."""
+        x0, x1, _, y0, y1, _ = self._layer_axes(data)
+        k = self._conform
         return (x0 * y1 - x1 * y0) / (float(k[12]) * float(k[13]))
 
     def _conform_face(self, model: mujoco.MjModel, data: mujoco.MjData, depth: float) -> None:
@@ -443,10 +449,7 @@ class FoamContact:
             data.qfrc_applied[tx] = 0.0
             data.qfrc_applied[ty] = 0.0
             return
-        p = data.site_xpos
-        c, i, j = int(k[1]), int(k[2]), int(k[3])
-        x0, x1, x2 = float(p[i, 0] - p[c, 0]), float(p[i, 1] - p[c, 1]), float(p[i, 2] - p[c, 2])
-        y0, y1, y2 = float(p[j, 0] - p[c, 0]), float(p[j, 1] - p[c, 1]), float(p[j, 2] - p[c, 2])
+        x0, x1, x2, y0, y1, y2 = self._layer_axes(data)
         lx = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
         ly = math.sqrt(y0 * y0 + y1 * y1 + y2 * y2)
         x0, x1, x2 = x0 / lx, x1 / lx, x2 / lx
