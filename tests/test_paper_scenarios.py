@@ -126,5 +126,6 @@ def test_ci_runs_exactly_the_readmes_test_command():
     assert ci[:2] == ["set -euo pipefail", 'cd "$(dirname "$0")/.."'], (
         "CI starts in the clone's root and stops at a failure"
     )
-    assert ci[2] == commands[1], "CI runs exactly the README's test command"
+    # set -e does not stop inside an && list (a failed install went on to the linters and CI passed): the guard
+    assert ci[2] == f"{commands[1]} || exit 1", "CI runs exactly the README's test command and stops at a failure"
     assert ci[3:] == [".venv/bin/ruff check . && .venv/bin/ruff format --check ."], "then the linters, nothing else"
