@@ -196,3 +196,52 @@ def test_a_whole_hs_episode_follows_the_law_and_the_box_on_its_corners_does_not(
         gaps[contact] = m["foam_law_gap"]
     assert gaps["face"] <= LAW_TOLERANCE, gaps
     assert gaps["corners"] > 2.0 * LAW_TOLERANCE, gaps
+
+
+def _landing(touchdown: str) -> list[tuple[float, float]]:
+    """The TCP driven onto the table at k = 1000 N/m (it lands at about 0.57 m/s): (table F_z, law) for the first
+    five contact ticks."""
+    from vicbench.closed_loop import ClosedLoop
+    from vicbench.robot.scene_params import SceneParams, SpongeContactParams
+
+    loop = ClosedLoop(SceneParams(sponge=SpongeContactParams(touchdown=touchdown)))
+    x0, r0 = loop.tcp_pose()
+    x_d = np.array([x0[0] + 0.1, x0[1], loop.plant.params.table_height - 0.04])
+    k = np.full(3, 1000.0)
+    plant, ticks = loop.plant, []
+    for _ in range(1500):
+        loop.controller.compute_into(*loop.kernel_args()[:2], x_d, r0, k, *loop.kernel_args()[2:])
+        plant.step()
+        if plant.in_contact():
+            if not ticks:
+                assert plant.foam.compression_rate > 0.5  # a fast landing
+            ticks.append((float(plant.contact_force()[2]), plant.foam.force))
+            if len(ticks) == 5:
+                return ticks
+    raise AssertionError("the pad never landed")
+
+
+def test_a_plastic_touch_down_puts_no_layer_momentum_on_the_table() -> None:
+    """Landing at 0.57 m/s: the inertial touch-down stops the 30 g layer through the contact, 9 N on the table
+    against the law's 0 on the first contact tick (the momentum m v = 0.017 N s, half of it in that tick); the
+    plastic one gives the face the table's velocity, and every contact tick of the landing is within 5 N of the
+    law (the first one carries only the penetration the step reached before the contact was found)."""
+    inertial, plastic = _landing("inertial"), _landing("plastic")
+    assert inertial[0][1] == plastic[0][1] == 0.0  # the law has not started on the first contact tick
+    assert inertial[0][0] > 7.0
+    assert plastic[0][0] < inertial[0][0] / 3.0
+    assert max(abs(f - law) for f, law in plastic) <= LAW_TOLERANCE, plastic
+
+
+@pytest.mark.parametrize(("touchdown", "off"), [("plastic", False), ("inertial", True)])
+def test_the_shaken_ls_touch_down_follows_the_law_only_when_plastic(touchdown: str, off: bool) -> None:
+    """The one tick the whole benchmark had off the law (LS, the paper's disturbed program, seed 1, 30 mm): the
+    layer touched the rising table a tick before the law, at 0.35 m/s: 5.6 N on the table against the law's 0
+    with the inertial touch-down, within 5 N with the plastic one."""
+    params = {"randomize_disturbances": True, "scene.sponge.touchdown": touchdown}
+    env = gym.make(vicbench.ENV_IDS["disturbed"], params=params)
+    rec = _run(env, "LS", seed=1)
+    env.close()
+    m = compute_metrics(rec)
+    assert rec.in_contact.sum() > 10_000
+    assert (m["foam_law_gap"] > LAW_TOLERANCE) == off, m["foam_law_gap"]

@@ -127,8 +127,11 @@ def _drive(loop: ClosedLoop, i: int, x0: np.ndarray) -> np.ndarray:
     return np.array([x0[0] - 0.05, x0[1], z + 0.1])
 
 
-@pytest.mark.parametrize(("stribeck", "contact"), [(True, "face"), (False, "face"), (True, "corners")])
-def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck, contact):
+@pytest.mark.parametrize(
+    ("stribeck", "contact", "touchdown"),
+    [(True, "face", "plastic"), (False, "face", "plastic"), (True, "face", "inertial"), (True, "corners", "plastic")],
+)
+def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck, contact, touchdown):
     """``kernels.plant.physics_step`` (MuJoCo called from compiled code, the foam law and the Stribeck friction
     compiled) against :meth:`MocaPlant.step_bindings` (the bindings and the Python laws): press, drag with
     stick-slip, lift off, a table lift on the way; every state and every law value (the face-conforming torque
@@ -136,7 +139,7 @@ def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck, co
     from vicbench.kernels import mujoco_api
 
     assert mujoco_api.AVAILABLE, f"no MuJoCo library for compiled code next to the bindings ({mujoco_api.LIBRARY})"
-    scene = SceneParams(stribeck_friction=stribeck, sponge=SpongeContactParams(contact=contact))
+    scene = SceneParams(stribeck_friction=stribeck, sponge=SpongeContactParams(contact=contact, touchdown=touchdown))
     compiled, bindings = ClosedLoop(scene), ClosedLoop(scene)
     assert compiled.plant.kernel_step_args() is not None
     x0, r0 = compiled.tcp_pose()
@@ -145,6 +148,7 @@ def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck, co
     m = compiled.plant.model
     tilts = [m.jnt_dofadr[m.joint(name).id] for name in ("sponge_tilt_x", "sponge_tilt_y")]
     conform = 0.0
+    landings, was_touching = 0, False
     for i in range(3600):
         x_d = _drive(compiled, i, x0)
         for loop in (compiled, bindings):
@@ -157,9 +161,13 @@ def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck, co
             assert getattr(a.data, name).tobytes() == getattr(b.data, name).tobytes(), (i, name)
         assert a.foam.state.tobytes() == b.foam.state.tobytes(), i
         assert a.friction == b.friction, i
+        assert a.landed == b.landed == (a.in_contact() and touchdown == "plastic" and contact == "face"), i
+        landings += int(a.in_contact() and not was_touching)
+        was_touching = a.in_contact()
         kinds.add((a.in_contact(), a.foam.force > 20.0))
         conform = max(conform, float(np.abs(a.data.qfrc_applied[tilts]).max()))
     assert kinds >= {(True, True), (False, False)}, kinds  # pressed hard, and free
+    assert landings >= 1  # a touch-down (the plastic one's velocity change among the compared states)
     assert (conform > 1e-3) == (contact == "face"), conform  # the face-conforming torque acted (only there)
     if stribeck:
         assert a.friction != a.params.sponge.mu_static * a.friction_scale  # the law moved it

@@ -138,6 +138,27 @@ def apply_foam(
 
 
 @kernel
+def match_table_velocity(
+    model: int, data: int, site_xpos: np.ndarray, qvel: np.ndarray, par: np.ndarray, buf: np.ndarray
+) -> bool:
+    """The plastic touch-down (contact ``"face"``): on the step the layer first touches the table, its face's
+    normal velocity becomes the table's, through the layer's slide (the law's face is massless: it comes to rest
+    on the surface, the holder moving on). Nothing when face and table do not approach, or when the layer's
+    normal is tipped 60 deg or more from the table's (its slide would then move the face mostly sideways).
+    Returns whether ``qvel`` changed (then the caller redoes MuJoCo's velocity stage)."""
+    api.mj_object_velocity(model, data, api.OBJ_SITE, int(par[FP_SURFACE_SITE]), buf, 0)
+    surface_vz = buf[5]
+    api.mj_object_velocity(model, data, api.OBJ_SITE, int(par[FP_LAYER_SITE]), buf, 0)
+    closing = surface_vz - buf[5]
+    nz = layer_normal_z(site_xpos, par)
+    if closing <= 0.0 or nz > -0.5:
+        return False
+    v = int(par[FP_LAYER_DADR])
+    qvel[v] = qvel[v] + closing / nz
+    return True
+
+
+@kernel
 def layer_axes(site_xpos: np.ndarray, par: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """The layer's x and y directions in the world, unnormalised: its x and y sites minus its face's centre."""
     c = int(par[FP_LAYER_SITE])

@@ -1,4 +1,5 @@
-"""MuJoCo's C entry points, callable from compiled kernels: ``mj_step1``, ``mj_step2``, ``mj_objectVelocity``.
+"""MuJoCo's C entry points, callable from compiled kernels: ``mj_step1``, ``mj_step2``, ``mj_fwdVelocity``,
+``mj_objectVelocity``.
 
 The Python bindings (``mujoco``) ship the C library they wrap (``libmujoco``) in their package directory.
 This module makes its symbols visible to numba's linker (``llvmlite.binding.load_library_permanently``:
@@ -32,7 +33,7 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["AVAILABLE", "LIBRARY", "mj_object_velocity", "mj_step1", "mj_step2"]
+__all__ = ["AVAILABLE", "LIBRARY", "mj_fwd_velocity", "mj_object_velocity", "mj_step1", "mj_step2"]
 
 OBJ_BODY = int(mujoco.mjtObj.mjOBJ_BODY)
 OBJ_SITE = int(mujoco.mjtObj.mjOBJ_SITE)
@@ -88,6 +89,9 @@ mj_step1 = _model_data_call("mj_step1")
 """``mj_step1(model_address, data_address)``: position- and velocity-dependent computations of a step."""
 mj_step2 = _model_data_call("mj_step2")
 """``mj_step2(model_address, data_address)``: forces, acceleration and integration, after ``mj_step1``."""
+mj_fwd_velocity = _model_data_call("mj_fwdVelocity")
+"""``mj_fwdVelocity(model_address, data_address)``: the velocity-dependent computations of ``mj_step1`` again
+(after the plant changed a velocity between ``mj_step1`` and ``mj_step2``)."""
 
 
 @intrinsic

@@ -1,4 +1,5 @@
-"""One physics step of the plant, compiled: ``mj_step1``, the foam law, the Stribeck friction, ``mj_step2``.
+"""One physics step of the plant, compiled: ``mj_step1``, the touch-down, the foam law, the Stribeck friction,
+``mj_step2``.
 
 Oracle: :meth:`vicbench.robot.plant.MocaPlant.step_bindings` (the same C functions through the Python bindings, the
 law through :class:`vicbench.robot.foam.FoamContact`, the friction law in Python); the two agree bit for bit
@@ -13,7 +14,7 @@ import math
 import numpy as np
 
 from vicbench.kernels import mujoco_api as api
-from vicbench.kernels.foam import apply_foam
+from vicbench.kernels.foam import apply_foam, match_table_velocity
 from vicbench.kernels.jit import kernel
 
 # constants
@@ -23,12 +24,15 @@ PP_MU_KINETIC = 2
 PP_STRIBECK_VELOCITY = 3  # m/s
 PP_SKIN_BODY = 4  # the pad's contact layer (its slip speed)
 PP_PAIR = 5  # the sponge-table contact pair
-PP_SIZE = 6
+PP_PLASTIC = 6  # 1: the plastic touch-down (kernels.foam.match_table_velocity) on the step contact begins
+PP_NCON = 7  # offset of mjData.ncon (kernels.mujoco_api.DATA_LAYOUT)
+PP_SIZE = 8
 
 # running state
 PS_FRICTION = 0  # the pair's friction coefficient in the last step
 PS_FRICTION_SCALE = 1  # this episode's surface variation
-PS_SIZE = 2
+PS_CONTACT = 2  # 1: the layer touched the table in the last step (mjData.ncon > 0 after its mj_step1)
+PS_SIZE = 3
 
 
 @kernel
@@ -48,6 +52,12 @@ def physics_step(
 ) -> None:
     """One step of the ``MjModel``/``MjData`` at ``model``/``data`` (the arrays are views of their memory)."""
     api.mj_step1(model, data)
+    if par[PP_PLASTIC] != 0.0:
+        touching = api.load_i32(data + int(par[PP_NCON])) > 0
+        if touching and state[PS_CONTACT] == 0.0:
+            if match_table_velocity(model, data, site_xpos, qvel, foam_par, buf):
+                api.mj_fwd_velocity(model, data)
+        state[PS_CONTACT] = 1.0 if touching else 0.0
     apply_foam(model, data, site_xpos, qpos, qvel, qfrc_applied, foam_par, foam_state, buf)
     if par[PP_STRIBECK] != 0.0:
         api.mj_object_velocity(model, data, api.OBJ_BODY, int(par[PP_SKIN_BODY]), buf, 0)

@@ -427,6 +427,21 @@ class FoamContact:
         st[fk.FS_COMPRESSION], st[fk.FS_RATE], st[fk.FS_FORCE] = depth, rate, f
         return f
 
+    def match_table_velocity(self, model: mujoco.MjModel, data: mujoco.MjData) -> bool:
+        """The plastic touch-down (oracle of :func:`vicbench.kernels.foam.match_table_velocity`, contact ``"face"``):
+        the layer's face takes the table's normal velocity through the layer's slide, unless face and table do not
+        approach or the layer's normal is tipped 60 deg or more from the table's; whether ``qvel`` changed."""
+        buf = self._vel
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, self._surface, buf, 0)
+        surface_vz = float(buf[5])
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_SITE, int(self._conform[1]), buf, 0)
+        closing = surface_vz - float(buf[5])
+        nz = self._layer_normal_z(data)
+        if closing <= 0.0 or nz > -0.5:
+            return False
+        data.qvel[self._layer_v] = float(data.qvel[self._layer_v]) + closing / nz
+        return True
+
     def _layer_axes(self, data: mujoco.MjData) -> tuple[float, float, float, float, float, float]:
         """The layer's x and y directions, unnormalised (oracle of :func:`vicbench.kernels.foam.layer_axes`)."""
         k, p = self._conform, data.site_xpos

@@ -93,7 +93,10 @@ class MocaPlant:
                 else {}
             ),
         )
-        self._step_args = self._kernel_step_args() if mujoco_api.AVAILABLE else None
+        # the plastic touch-down (SpongeContactParams.touchdown) needs the layer's sites of contact "face"
+        self._plastic = c.touchdown == "plastic" and c.contact == "face"
+        compiled = mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None
+        self._step_args = self._kernel_step_args() if compiled else None
         self.reset()
 
     def __deepcopy__(self, memo: dict) -> MocaPlant:
@@ -108,7 +111,8 @@ class MocaPlant:
     def kernel_step_args(self) -> tuple | None:
         """The arguments of :func:`vicbench.kernels.plant.physics_step`, the same objects for the plant's life
         (MuJoCo's arrays are views of memory allocated once per ``MjData``); None when compiled code cannot
-        call MuJoCo (:data:`vicbench.kernels.mujoco_api.AVAILABLE`): then step with :meth:`step`."""
+        call MuJoCo or read its data (:data:`vicbench.kernels.mujoco_api.AVAILABLE`, ``DATA_LAYOUT``): then step
+        with :meth:`step`."""
         return self._step_args
 
     def _kernel_step_args(self) -> tuple:
@@ -120,6 +124,8 @@ class MocaPlant:
             c.mu_static, c.mu_kinetic, c.stribeck_velocity
         )  # fmt: skip
         par[pk.PP_SKIN_BODY], par[pk.PP_PAIR] = self._skin_body, self._pair
+        par[pk.PP_PLASTIC] = 1.0 if self._plastic else 0.0
+        par[pk.PP_NCON] = mujoco_api.DATA_LAYOUT[mujoco_api.DL_NCON]
         foam_par, foam_state = self.foam.kernel_args()
         return (
             m._address, d._address, d.site_xpos, d.qpos, d.qvel, d.qfrc_applied, m.pair_friction,
@@ -130,6 +136,12 @@ class MocaPlant:
     def friction(self) -> float:
         """The sponge-table friction coefficient of the last step (Stribeck) or of the episode."""
         return float(self._state[pk.PS_FRICTION])
+
+    @property
+    def landed(self) -> bool:
+        """Whether the layer touched the table at the last step's ``mj_step1`` (the plastic touch-down's memory;
+        always False with ``touchdown="inertial"`` or contact ``"corners"``, where nothing reads it)."""
+        return bool(self._state[pk.PS_CONTACT] != 0.0)
 
     @property
     def friction_scale(self) -> float:
@@ -160,6 +172,7 @@ class MocaPlant:
         self._state[pk.PS_FRICTION] = self.params.sponge.mu_static * self.friction_scale
         m.pair_friction[self._pair, 0:2] = self.friction
         mujoco.mj_forward(m, d)
+        self._state[pk.PS_CONTACT] = 1.0 if self._plastic and d.ncon > 0 else 0.0  # a pad at rest on it has landed
         self.foam.reset()
 
     # -- readouts ------------------------------------------------------------
@@ -268,7 +281,9 @@ class MocaPlant:
     def step(self) -> None:
         """One physics step, with the foam law and the Stribeck friction evaluated at the step's start state.
 
-        ``mj_step1`` computes the kinematics of the current state; the pad's compression ``d`` (how far the
+        ``mj_step1`` computes the kinematics of the current state; on the step the layer first touches the table
+        its face's normal velocity becomes the table's (the plastic touch-down, ``SpongeContactParams.touchdown``,
+        then MuJoCo's velocity stage again); the pad's compression ``d`` (how far the
         undeformed contact face, the TCP, lies below the table surface) and its rate give the foam force,
         written into the contact layer's joint (holder and layer feel it equal and opposite); the friction
         coefficient follows the layer's slip speed; ``mj_step2`` integrates.
@@ -283,6 +298,11 @@ class MocaPlant:
         oracle, and the path when MuJoCo's library is not available to compiled code)."""
         m, d = self.model, self.data
         mujoco.mj_step1(m, d)
+        if self._plastic:
+            touching = d.ncon > 0
+            if touching and self._state[pk.PS_CONTACT] == 0.0 and self.foam.match_table_velocity(m, d):
+                mujoco.mj_fwdVelocity(m, d)
+            self._state[pk.PS_CONTACT] = 1.0 if touching else 0.0
         self.foam.apply(m, d)
         if self.params.stribeck_friction:
             mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, self._skin_body, self._vel_buf, 0)

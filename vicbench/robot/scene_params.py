@@ -50,6 +50,13 @@ class SpongeContactParams:
     ``"corners"`` lets the layer's box rest on the table by its corner contacts, which switch as the layer rocks
     and carry its inertia to the table (up to 20 N off the law; ``docs/contact.md``): kept as the ablation.
 
+    Touch-down (``touchdown``, contact ``"face"``): ``"plastic"`` (default) gives the layer's face the table's
+    normal velocity on the step the layer first touches the table, as the law's massless face would come to rest
+    on the surface (a real pad's face is a skin of cells of a fraction of a gram, not the layer's whole
+    ``ToolParams.skin_mass``); ``"inertial"`` lets the contact stop the layer's whole mass, which puts its
+    momentum on the table in one tick (about 5 N above the law at 0.33 m/s for 30 g; ``docs/contact.md``): kept
+    as the ablation.
+
     Shear: the layer shears against the holder along its own x and y (``shear_stiffness``, ``shear_damping``).
 
     Friction falls from ``mu_static`` at rest to ``mu_kinetic`` when sliding faster than a few
@@ -77,6 +84,7 @@ class SpongeContactParams:
     friction_timeconst: float = declared(0.002, low=1e-4, high=1.0)
     contact: str = declared("face", choices=("face", "corners"))
     conform_rate: float = declared(0.5, low=0.0, high=1.0)
+    touchdown: str = declared("plastic", choices=("plastic", "inertial"))
 
     def __post_init__(self) -> None:
         validate_fields(self)
