@@ -5,7 +5,8 @@ contact, ``face``, and its ablation ``scene.sponge.contact=corners``), pad thick
 (``nominal``; ``disturbed``, the paper's six disturbances randomised per seed; ``human``, its two human stops
 alone, which ``disturbed`` never reaches as every policy safety-stops at disturbance 4) and seed, one full-length
 episode (safety stop on, as the benchmark runs it). For each it reports the metrics ``foam_law_gap`` (the largest
-``|F_z - foam_force|`` over the contact ticks without ``pad_limit``), the number of those ticks more than 5 N
+``|F_z - foam_force|`` over the contact ticks without ``pad_limit``), ``landing_gap`` (the same over the ticks the
+pad lands on: in contact after a tick without), the number of those ticks more than 5 N
 off, ``pad_limit_ticks``, the F_z RMSE, the peak force and whether the safety stop fired. The variants are
 ablations: one parameter of the layer changed at a time, to find what makes the table force leave the law.
 
@@ -50,6 +51,7 @@ def summarise(df: pd.DataFrame) -> pd.DataFrame:
         df.groupby(["variant", "policy", "program"])
         .agg(
             worst_gap=("foam_law_gap", "max"),
+            landing_gap=("landing_gap", "max"),
             ticks_off=("ticks_off", "sum"),
             contact_ticks=("contact_ticks", "sum"),
             pad_limit_ticks=("pad_limit_ticks", "sum"),
@@ -101,6 +103,9 @@ def episode(job: tuple[str, dict[str, float | str], int, str, str, int]) -> dict
     m = outcome.row
     contact = rec.in_contact & ~rec.pad_limit
     gap = np.abs(rec.force_true[:, 2] - rec.foam_force)[contact]
+    landed = np.zeros_like(contact)
+    landed[1:] = rec.in_contact[1:] & ~rec.in_contact[:-1]  # the ticks the pad lands on (contact after none)
+    landings = np.abs(rec.force_true[:, 2] - rec.foam_force)[landed & contact]
     return {
         "variant": variant,
         "pad_mm": mm,
@@ -109,6 +114,7 @@ def episode(job: tuple[str, dict[str, float | str], int, str, str, int]) -> dict
         "seed": seed,
         "foam_law_gap": float(m["foam_law_gap"]),
         "ticks_off": int(np.count_nonzero(gap > TOLERANCE)),
+        "landing_gap": float(landings.max()) if landings.size else float("nan"),
         "contact_ticks": int(contact.sum()),
         "pad_limit_ticks": int(m["pad_limit_ticks"]),
         "force_rmse_z": float(m["force_rmse_z"]),

@@ -233,15 +233,22 @@ def test_a_plastic_touch_down_puts_no_layer_momentum_on_the_table() -> None:
     assert max(abs(f - law) for f, law in plastic) <= LAW_TOLERANCE, plastic
 
 
-@pytest.mark.parametrize(("touchdown", "off"), [("plastic", False), ("inertial", True)])
-def test_the_shaken_ls_touch_down_follows_the_law_only_when_plastic(touchdown: str, off: bool) -> None:
-    """The one tick the whole benchmark had off the law (LS, the paper's disturbed program, seed 1, 30 mm): the
-    layer touched the rising table a tick before the law, at 0.35 m/s: 5.6 N on the table against the law's 0
-    with the inertial touch-down, within 5 N with the plastic one."""
-    params = {"randomize_disturbances": True, "scene.sponge.touchdown": touchdown}
-    env = gym.make(vicbench.ENV_IDS["disturbed"], params=params)
-    rec = _run(env, "LS", seed=1)
-    env.close()
-    m = compute_metrics(rec)
-    assert rec.in_contact.sum() > 10_000
-    assert (m["foam_law_gap"] > LAW_TOLERANCE) == off, m["foam_law_gap"]
+def test_the_shaken_ls_landings_carry_the_layer_momentum_only_when_inertial() -> None:
+    """LS on the paper's disturbed program (seed 1, 30 mm), where the table rises into the pad at about 0.35 m/s:
+    on the ticks the pad lands (contact after a tick without), the table force is 4.8 N above the law with the
+    inertial touch-down (stopping 30 g at 0.35 m/s; 5.6 N on the reference taught through the inertial plant) and
+    within 0.6 N of it with the plastic one, which keeps every contact tick of the episode within 5 N."""
+    worst = {}
+    for touchdown in ("plastic", "inertial"):
+        params = {"randomize_disturbances": True, "scene.sponge.touchdown": touchdown}
+        env = gym.make(vicbench.ENV_IDS["disturbed"], params=params)
+        rec = _run(env, "LS", seed=1)
+        env.close()
+        c = rec.in_contact
+        landings = np.flatnonzero(c[1:] & ~c[:-1]) + 1
+        landings = landings[~rec.pad_limit[landings]]
+        assert landings.size >= 4  # the stroke's touch-down and the shake's re-landings
+        worst[touchdown] = float(np.abs(rec.force_true[landings, 2] - rec.foam_force[landings]).max())
+        if touchdown == "plastic":
+            assert compute_metrics(rec)["foam_law_gap"] <= LAW_TOLERANCE
+    assert worst["inertial"] > 4.0 and worst["plastic"] < 1.0, worst

@@ -159,9 +159,11 @@ def test_shielded_policies_run_in_the_benchmark_and_report_their_changes(tmp_pat
 
 
 def test_os_respects_its_own_tank_row_so_the_shield_leaves_it_bit_for_bit_unchanged():
+    # A tank started 0.05 J above its floor (x0 = 0.95), so that the tank row binds: with the default 0.5 J tank
+    # OS's row does not bind in the nominal task on the shipped reference (taught through the plastic touch-down)
     records, stats = [], {}
     for name in ("OS", "OS+shield"):
-        env = _env("nominal", 1, seconds=8.5)
+        env = _env("nominal", 1, seconds=8.5, params={"qp.x0": 0.95})
         policy = make_policy(name, env)
         records.append(run_episode(env, policy).stiffness)
         stats = policy.episode_stats()
