@@ -59,7 +59,11 @@ _NOISE_CHUNK = 1024
 
 ENV_KERNELS = (
     *(f"env_tick.{name}" for name in ("observe", "observation", "start_decision")),
-    *(("env_tick.control_step",) if mujoco_api.AVAILABLE else ("env_tick.control",)),
+    *(
+        ("env_tick.control_step",)
+        if mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None
+        else ("env_tick.control",)
+    ),
     *(("env_tick.run_packed",) if mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None else ()),
     "observer.momentum",
     "rigid_body.rigid_body_terms",
@@ -527,7 +531,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             status = tick.control_step(*self._control_step_args, k, j)  # the tank, the controller, the physics
             if status:
                 ctrl.raise_failure(status)
-        else:  # pragma: no cover - compiled code cannot call this MuJoCo build
+        else:  # pragma: no cover - compiled code cannot call this MuJoCo build or read its data
             status = tick.control(*self._control_args, k, j)
             if status:
                 ctrl.raise_failure(status)

@@ -32,6 +32,29 @@ from vicbench.metrics import contact_mask
 HERE = Path(__file__).resolve().parent
 
 
+def foam_law_lines(run_dirs: list[Path]) -> list[str]:
+    """The REPORT's account of the foam law against the table over every episode of ``run_dirs``: the worst
+    ``foam_law_gap`` (table force vs the law on contact ticks without ``pad_limit``) and the ``pad_limit`` ticks."""
+    rows = [(d.name, ep.row) for d in run_dirs for ep in stored_episodes(d)]
+    rows = [(name, row) for name, row in rows if np.isfinite(float(row.get("foam_law_gap", np.nan)))]
+    if not rows:
+        return []
+    name, worst = max(rows, key=lambda r: float(r[1]["foam_law_gap"]))
+    limits: dict[str, int] = {}
+    for _, row in rows:
+        limits[str(row["policy"])] = limits.get(str(row["policy"]), 0) + int(row["pad_limit_ticks"])
+    return [
+        "## The foam law on the benchmark's episodes",
+        "",
+        f"Over the {len(rows)} episodes above (`{'`, `'.join(str(d) for d in run_dirs)}`), the table's normal force "
+        "against the foam law on every contact tick where no limit of the pad's layer carried force "
+        f"(`foam_law_gap`, `docs/contact.md`): worst {float(worst['foam_law_gap']):.2f} N ({worst['policy']}, "
+        f"{worst['condition']}, seed {worst['seed']}, in `{name}`); ticks with `pad_limit` per policy: "
+        + ", ".join(f"{p} {n}" for p, n in sorted(limits.items()))
+        + ".",
+    ]
+
+
 def _records(run_dir: Path) -> dict[tuple[str, str], list[EpisodeRecord]]:
     out: dict[tuple[str, str], list[EpisodeRecord]] = {}
     for ep in stored_episodes(run_dir):
@@ -696,6 +719,7 @@ def main() -> None:
         "",
         matrix_text.split("\n", 1)[-1].strip() if matrix_text else "(no summary.md)",
     ]
+    lines += ["", *foam_law_lines([run_dir, applied_dir, impact_dir, per_dist_dir])]
     lines += ["", *impact_section]
     thickness_md = HERE / "thickness/thickness.md"
     if thickness_md.is_file():  # written by experiments/thickness_study.py

@@ -167,10 +167,50 @@ def test_the_compiled_physics_step_is_the_bindings_step_bit_for_bit(stribeck, co
         kinds.add((a.in_contact(), a.foam.force > 20.0))
         conform = max(conform, float(np.abs(a.data.qfrc_applied[tilts]).max()))
     assert kinds >= {(True, True), (False, False)}, kinds  # pressed hard, and free
-    assert landings >= 1  # a touch-down (the plastic one's velocity change among the compared states)
+    assert landings >= 1
     assert (conform > 1e-3) == (contact == "face"), conform  # the face-conforming torque acted (only there)
     if stribeck:
         assert a.friction != a.params.sponge.mu_static * a.friction_scale  # the law moved it
+
+
+def test_the_plastic_touch_down_changes_the_landing_step_the_same_in_both_paths():
+    """The plastic touch-down acts, and only where it should: stepped beside an inertial twin from the same
+    start, the plastic plant (compiled and bindings alike, bit for bit) leaves the twin's trajectory on the step
+    the layer first touches the table, not before; there the layer's face moves with the table, the twin's
+    does not."""
+    plastic = SceneParams(sponge=SpongeContactParams(touchdown="plastic"))
+    inertial = SceneParams(sponge=SpongeContactParams(touchdown="inertial"))
+    loops = [ClosedLoop(plastic), ClosedLoop(plastic), ClosedLoop(inertial)]
+    x0, r0 = loops[0].tcp_pose()
+    k = np.full(3, 1000.0)
+    m = loops[0].plant.model
+    face, surface = m.site("sponge_face").id, m.site("table_surface").id
+    vel = np.zeros(6)
+    for i in range(1500):
+        x_d = _drive(loops[0], i, x0)
+        for loop in loops:
+            loop.controller.compute_into(*loop.kernel_args()[:2], x_d, r0, k, *loop.kernel_args()[2:])
+        loops[0].plant.step()
+        loops[1].plant.step_bindings()
+        loops[2].plant.step()
+        a, b, c = (loop.plant for loop in loops)
+        assert a.data.qvel.tobytes() == b.data.qvel.tobytes(), i
+        if a.in_contact():
+            break
+        assert a.data.qvel.tobytes() == c.data.qvel.tobytes(), i  # the same steps until the landing
+    else:
+        raise AssertionError("the pad never landed")
+    assert a.data.qvel.tobytes() != c.data.qvel.tobytes()  # the landing step: the face's velocity was set
+
+    def closing(plant) -> float:  # the face's approach to the table after the landing step, m/s
+        mujoco.mj_objectVelocity(plant.model, plant.data, mujoco.mjtObj.mjOBJ_SITE, surface, vel, 0)
+        table = float(vel[5])
+        mujoco.mj_objectVelocity(plant.model, plant.data, mujoco.mjtObj.mjOBJ_SITE, face, vel, 0)
+        return table - float(vel[5])
+
+    for plant in (a, c):
+        mujoco.mj_forward(plant.model, plant.data)
+    assert abs(closing(a)) < 0.1 * abs(closing(c)), (closing(a), closing(c))
 
 
 def test_mujoco_called_from_compiled_code_is_the_bindings_call():

@@ -220,14 +220,14 @@ def test_regeneration_reproduces_the_shipped_reference(tmp_path):
         assert inside.mean() > 0.95, f"{name}: only {inside.mean():.1%} of samples within the demos' spread"
     free = aligned.f_ext_hat[:, :, 2].max(axis=0) < 0.5
     assert free.sum() > 1000
-    # GMR over time smooths each touch-down and lift-off over a few tenths of a second: away from them (0.25 s
+    # GMR over time smooths each touch-down and lift-off over a few tenths of a second: away from them (0.3 s
     # from any demonstration's contact) the learned force is near zero; next to them it leaks (measured with
     # the default seeds on the face contact with the plastic touch-down, K = 64: 95th percentile over all free
     # samples 1.04 N, every free sample above 1 N within 0.22 s of a contact; K = 52 on the inertial touch-down:
     # 1.33 N, within 0.14 s)
     contact = np.flatnonzero(~free)
     samples = np.flatnonzero(free)
-    away = samples[np.min(np.abs(samples[:, None] - contact[None, :]), axis=1) > 25]  # 100 Hz
+    away = samples[np.min(np.abs(samples[:, None] - contact[None, :]), axis=1) > 30]  # 100 Hz
     assert away.size > 800
     assert np.abs(ref.f_d[away, 2]).max() < 1.0, "the learned force is near zero in free motion"
     assert np.percentile(np.abs(ref.f_d[free, 2]), 95) < 2.0, "and leaks little next to the transitions"

@@ -4,7 +4,8 @@ The shipped reference (``vicbench/data/reference_default.npz``), the REPORTs' nu
 come from closed-loop simulations whose trajectories depend on the physics engine's floating-point path. A new
 MuJoCo release changes that path: with MuJoCo 4.2.0 instead of 4.1.0, ``vicbench teach`` + ``vicbench learn``
 with the default seeds give a reference 3.3e-5 m (x_d) and 8.3e-3 N (F_d) away from the shipped one, with
-4.1.0 1e-15 m and 2.6e-13 N (measured 2026-12-25, ``docs/benchmark.md``, "What is reproducible"). So the
+4.1.0 1e-15 m and 2.6e-13 N (measured 2026-12-25 at ``ba892c7``, ``docs/benchmark.md``, "What is
+reproducible"). So the
 package pins MuJoCo to :data:`MUJOCO_SERIES` (``pyproject.toml``; a test holds the two together), and a
 process that runs another release (installed by hand) is told when it builds a model (once per process: the
 default warning filter shows a warning once per calling line, and one line builds every model). The shipped

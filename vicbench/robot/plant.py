@@ -290,7 +290,7 @@ class MocaPlant:
         """
         if self._step_args is not None:
             pk.physics_step(*self._step_args)
-        else:  # pragma: no cover - a mujoco build without its shared library
+        else:  # pragma: no cover - a mujoco build without its shared library or a checked data layout
             self.step_bindings()
 
     def step_bindings(self) -> None:

@@ -54,7 +54,7 @@ class SpongeContactParams:
     normal velocity on the step the layer first touches the table, as the law's massless face would come to rest
     on the surface (a real pad's face is a skin of cells of a fraction of a gram, not the layer's whole
     ``ToolParams.skin_mass``); ``"inertial"`` lets the contact stop the layer's whole mass, which puts its
-    momentum on the table in one tick (about 5 N above the law at 0.33 m/s for 30 g; ``docs/contact.md``): kept
+    momentum on the table in one tick (about 5 N above the law at 0.35 m/s for 30 g; ``docs/contact.md``): kept
     as the ablation.
 
     Shear: the layer shears against the holder along its own x and y (``shear_stiffness``, ``shear_damping``).
