@@ -46,12 +46,13 @@ from vicbench.envs.rendering import make_renderer, render_fps
 from vicbench.envs.reward import DecisionTerms, decision_terms, weighted_reward
 from vicbench.episode_record import RECORD_FIELDS, EpisodeRecord
 from vicbench.errors import ConfigError
-from vicbench.kernels import env_tick as tick
-from vicbench.kernels import impedance as imp
-from vicbench.kernels import mujoco_api, packed
-from vicbench.kernels.jit import announce_compile
+from vicbench.kernels import mujoco_api, packed, tiers
+from vicbench.kernels.tiers import kernels
 from vicbench.optimize import DampingModel
 from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
+
+tick = kernels("env_tick")
+imp = kernels("impedance")
 
 CONDITIONS = tuple(c.name for c in CONDITION_SPECS)
 _NOISE_CHUNK = 1024
@@ -263,7 +264,7 @@ class TableCleaningEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.last_decision: DecisionTerms | None = None
         """The unweighted reward sums of the last decision (:mod:`vicbench.envs.reward`); None before one."""
         self._needs_reset = True
-        announce_compile(ENV_KERNELS)
+        tiers.prepare(ENV_KERNELS)  # a cold cache: compiled in the background, interpreted until then
 
     # -- setup -------------------------------------------------------------
     def _start_configuration(self) -> np.ndarray:

@@ -6,6 +6,9 @@ import os
 
 # Headless offscreen rendering (must be set before mujoco is imported).
 os.environ.setdefault("MUJOCO_GL", "egl")
+# The suite compiles a cold kernel cache in each process at the first call, as numba does; the background
+# compile with interpreted kernels meanwhile (the default for users) has its own tests (test_kernel_tiers.py).
+os.environ.setdefault("VICBENCH_COMPILE", "foreground")
 
 import numpy as np
 import pytest

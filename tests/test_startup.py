@@ -26,10 +26,8 @@ def test_making_an_env_imports_neither_scikit_learn_nor_the_learning_pipeline() 
         "print(sorted(m for m in ('sklearn', 'vicbench.learning.gmm', 'vicbench.learning.alignment') "
         "if m in sys.modules))\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": ""}, capture_output=True,
-        text=True, check=True,
-    )  # fmt: skip
+    env = {"PYTHONPATH": str(ROOT), "PATH": "", "VICBENCH_COMPILE": "foreground"}
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]"
 
 
@@ -143,6 +141,7 @@ def test_a_cold_cache_is_announced_once_per_process(tmp_path, monkeypatch) -> No
 
 
 def test_gym_make_says_so_on_stderr_when_the_kernels_are_not_cached(monkeypatch, capsys) -> None:
+    monkeypatch.setenv("VICBENCH_COMPILE", "foreground")  # the background policy: tests/test_kernel_tiers.py
     monkeypatch.setattr(jit, "_announced", False)
     monkeypatch.setattr(jit, "cached", lambda *names: False)
     gym.make(vicbench.ENV_IDS["nominal"], max_episode_seconds=0.01)

@@ -267,26 +267,14 @@ def _warm_kernels() -> None:
 
     Otherwise the first run of an install sits at 0/N while every worker compiles the same kernels.
     """
-    import time
-
     from vicbench.envs.table_cleaning import ENV_KERNELS
+    from vicbench.envs.warmup import compile_env_kernels
     from vicbench.kernels.jit import CACHE_DIR, cached
 
     if cached(*ENV_KERNELS) or CACHE_DIR is None:  # no cache: every worker compiles anyway
         return
-    import gymnasium as gym
-
-    from vicbench import ENV_IDS
-    from vicbench.envs.disturbances import HumanStop
-
-    t0 = time.perf_counter()
-    # An undisturbed tick (the compiled loop) and a disturbed one (the per-tick path) compile every kernel.
-    for disturbances in ([], [HumanStop(at=0.0, duration=0.01)]):
-        env = gym.make(ENV_IDS["nominal"], max_episode_seconds=0.002, disturbances=disturbances)
-        env.reset(seed=0)  # the first prints "compiling kernels, once per install"
-        env.step(env.action_space.low)
-        env.close()
-    print(f"vicbench: kernels compiled in {time.perf_counter() - t0:.0f} s; starting the episodes", file=sys.stderr)
+    seconds = compile_env_kernels()  # the first env prints "compiling kernels, once per install"
+    print(f"vicbench: kernels compiled in {seconds:.0f} s; starting the episodes", file=sys.stderr)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -519,6 +507,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``vicbench`` console script; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = build_parser().parse_args(argv)
+    # The commands run many episodes (and workers): a cold kernel cache is compiled up front, in the foreground,
+    # not behind interpreted kernels (vicbench.kernels.tiers); a user's VICBENCH_COMPILE wins.
+    os.environ.setdefault("VICBENCH_COMPILE", "foreground")
     try:
         return int(args.func(args))
     except VicbenchError as exc:

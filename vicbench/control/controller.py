@@ -34,8 +34,10 @@ from vicbench.control.modes import ModeParams, MotionMode
 from vicbench.control.output import ControlOutput
 from vicbench.control.params import ControllerParams
 from vicbench.control.virtual_base import VirtualBase
-from vicbench.kernels import impedance as kern
+from vicbench.kernels.tiers import kernels
 from vicbench.robot.model_terms import WholeBodyTerms
+
+kern = kernels("impedance")
 
 __all__ = ["ControlOutput", "WholeBodyImpedanceController"]
 

@@ -15,8 +15,10 @@ import numpy as np
 import pinocchio as pin
 
 from vicbench.errors import ConfigError
-from vicbench.kernels import rigid_body as rb
+from vicbench.kernels.tiers import kernels
 from vicbench.robot.description import TCP_LINK
+
+rb = kernels("rigid_body")
 
 
 def rigid_body_model(model: pin.Model) -> tuple[np.ndarray, ...]:

@@ -29,8 +29,10 @@ import pinocchio as pin
 
 from vicbench.control.model_views import ModelViews
 from vicbench.errors import ConfigError
-from vicbench.kernels import observer as kern
+from vicbench.kernels.tiers import kernels
 from vicbench.robot.description import TCP_LINK
+
+kern = kernels("observer")
 
 
 class MomentumObserver:

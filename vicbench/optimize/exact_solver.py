@@ -54,10 +54,12 @@ from typing import Any
 import numpy as np
 
 from vicbench.errors import ConfigError, NotImplementedModeError
-from vicbench.kernels import exact_qp as _kern
+from vicbench.kernels.tiers import kernels
 from vicbench.optimize.inputs import step_floats, validate_step_inputs, validate_vec3, validate_window_inputs
 from vicbench.optimize.params import StiffnessQPParams
 from vicbench.optimize.result import ActiveBound, HorizonResult, SolveStatus, StiffnessQPResult
+
+_kern = kernels("exact_qp")
 
 __all__ = ["ExactSolver"]
 

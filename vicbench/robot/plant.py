@@ -16,7 +16,8 @@ import mujoco
 import numpy as np
 
 from vicbench.kernels import mujoco_api
-from vicbench.kernels import plant as pk
+from vicbench.kernels.interpreted import register_mujoco
+from vicbench.kernels.tiers import kernels
 from vicbench.robot.description import ARM_JOINTS, BASE_JOINTS, SKIN_LINK
 from vicbench.robot.foam import FoamContact, FoamLaw
 from vicbench.robot.mujoco_model import (
@@ -30,6 +31,8 @@ from vicbench.robot.mujoco_model import (
     build_moca_model,
 )
 from vicbench.robot.scene_params import SceneParams
+
+pk = kernels("plant")
 
 
 def _as_slice(ids: list[int]) -> slice | np.ndarray:
@@ -127,6 +130,7 @@ class MocaPlant:
         par[pk.PP_PLASTIC] = 1.0 if self._plastic else 0.0
         par[pk.PP_NCON] = mujoco_api.DATA_LAYOUT[mujoco_api.DL_NCON]
         foam_par, foam_state = self.foam.kernel_args()
+        register_mujoco(m, d)  # the interpreted kernels find the bindings' objects by these addresses
         return (
             m._address, d._address, d.site_xpos, d.qpos, d.qvel, d.qfrc_applied, m.pair_friction,
             foam_par, foam_state, par, self._state, self._vel_buf,
