@@ -38,7 +38,10 @@ def double_diagonalization(lambda_inv: np.ndarray, k: np.ndarray, zeta: float, d
     w = empty1(MAX_SIZE)
     v = empty2(MAX_SIZE, MAX_SIZE)
     work = empty2(MAX_SIZE, MAX_SIZE)
-    symmetric_eigen(c, m, w, v, work)
+    if m == MAX_SIZE:  # the tick's case: the size as a literal, so the compiled loops know their bounds
+        symmetric_eigen(c, MAX_SIZE, w, v, work)
+    else:
+        symmetric_eigen(c, m, w, v, work)
     for i in range(m):
         if not w[i] > 0.0:
             return False

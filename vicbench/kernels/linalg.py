@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from vicbench.kernels.jit import kernel
+from vicbench.kernels.scratch import empty1
 
 _EPS = np.finfo(np.float64).eps
 _TAYLOR_PREC = _EPS ** (1.0 / 3.0)  # below this angle log3 uses its series (as Pinocchio does)
@@ -53,17 +54,52 @@ def cholesky_solve(low: np.ndarray, n: int, b: np.ndarray, m: int) -> None:
             b[i, c] = s / low[i, i]
 
 
+MAX_EIGEN = 10
+"""The largest ``n`` :func:`symmetric_eigen` takes."""
+_PAIRS = MAX_EIGEN // 2  # rotations in a round, at most
+
+
+def _round_robin(max_players: int) -> np.ndarray:
+    """``[m, r, i] = (p, q)``, p < q: the i-th pair of round r of a round robin of m (even) players (the circle
+    method: player 0 against ring[0], ring[i] against ring[m - 1 - i], ring[k] = (k + r) % (m - 1) + 1)."""
+    table = np.zeros((max_players + 1, max(max_players - 1, 1), max_players // 2, 2), dtype=np.int64)
+    for m in range(2, max_players + 1, 2):
+        ring = [(k % (m - 1)) + 1 for k in range(m - 1)]
+        for r in range(m - 1):
+            turn = [ring[(k + r) % (m - 1)] for k in range(m - 1)]
+            pairs = [(0, turn[0])] + [(turn[i], turn[m - 1 - i]) for i in range(1, m // 2)]
+            for i, (x, y) in enumerate(pairs):
+                table[m, r, i] = (min(x, y), max(x, y))
+    table.flags.writeable = False
+    return table
+
+
+_ROUND_ROBIN = _round_robin(MAX_EIGEN)
+"""The rotation order of :func:`symmetric_eigen`: every pair once per sweep, in rounds of disjoint pairs."""
+
+
 @kernel
 def symmetric_eigen(a: np.ndarray, n: int, w: np.ndarray, v: np.ndarray, work: np.ndarray) -> None:
     """Eigenvalues ``w[:n]`` and orthonormal eigenvectors (columns of ``v[:n, :n]``) of symmetric ``a[:n, :n]``.
 
-    Cyclic Jacobi rotations (``work`` is an ``n x n`` scratch copy of ``a``); it
-    converges quadratically and is accurate to rounding relative to ``||a||``.
+    Jacobi rotations in round-robin order (``work`` is an ``n x n`` scratch copy of ``a``): each sweep is
+    ``m - 1`` rounds (``m``: ``n`` rounded up to even) of ``m / 2`` rotations on disjoint index pairs, all the
+    rotations of every pair once. The rotations of a round touch different rows and columns, so their angles
+    come from the same matrix and are computed together: their divisions and square roots overlap, where the
+    cyclic order (``(0, 1), (0, 2), ...``) chains every rotation on the one before. Converges quadratically,
+    like the cyclic order, and is accurate to rounding relative to ``||a||``.
     """
+    if n > MAX_EIGEN:
+        raise ValueError("symmetric_eigen: at most MAX_EIGEN (10) rows")
     for i in range(n):
         for j in range(n):
             work[i, j] = a[i, j]
             v[i, j] = 1.0 if i == j else 0.0
+    m = n + (n % 2)
+    pair_p = empty1(_PAIRS)
+    pair_q = empty1(_PAIRS)
+    cos = empty1(_PAIRS)
+    sin = empty1(_PAIRS)
     for _sweep in range(60):
         off = 0.0
         scale = 0.0
@@ -73,34 +109,46 @@ def symmetric_eigen(a: np.ndarray, n: int, w: np.ndarray, v: np.ndarray, work: n
                 off += work[i, j] * work[i, j]
         if off <= 1e-36 * scale or off == 0.0:
             break
-        for p in range(n - 1):
-            for q in range(p + 1, n):
-                apq = work[p, q]
-                if apq == 0.0:
+        for r in range(m - 1):
+            count = 0
+            for i in range(m // 2):
+                p = _ROUND_ROBIN[m, r, i, 0]
+                q = _ROUND_ROBIN[m, r, i, 1]
+                if q >= n or work[p, q] == 0.0:
                     continue
+                pair_p[count] = p
+                pair_q[count] = q
+                count += 1
+            for c in range(count):  # the angles of the round: independent of each other
+                p, q = int(pair_p[c]), int(pair_q[c])
+                apq = work[p, q]
                 theta = (work[q, q] - work[p, p]) / (2.0 * apq)
                 t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
                 if theta < 0.0:
                     t = -t
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
+                cs = 1.0 / math.sqrt(t * t + 1.0)
+                cos[c] = cs
+                sin[c] = t * cs
+            for c in range(count):
+                p, q = int(pair_p[c]), int(pair_q[c])
+                cs, sn = cos[c], sin[c]
                 for k in range(n):  # columns p, q
                     akp = work[k, p]
                     akq = work[k, q]
-                    work[k, p] = c * akp - s * akq
-                    work[k, q] = s * akp + c * akq
+                    work[k, p] = cs * akp - sn * akq
+                    work[k, q] = sn * akp + cs * akq
                 for k in range(n):  # rows p, q
                     apk = work[p, k]
                     aqk = work[q, k]
-                    work[p, k] = c * apk - s * aqk
-                    work[q, k] = s * apk + c * aqk
+                    work[p, k] = cs * apk - sn * aqk
+                    work[q, k] = sn * apk + cs * aqk
                 work[p, q] = 0.0
                 work[q, p] = 0.0
                 for k in range(n):
                     vkp = v[k, p]
                     vkq = v[k, q]
-                    v[k, p] = c * vkp - s * vkq
-                    v[k, q] = s * vkp + c * vkq
+                    v[k, p] = cs * vkp - sn * vkq
+                    v[k, q] = sn * vkp + cs * vkq
     for i in range(n):
         w[i] = work[i, i]
 
