@@ -14,8 +14,11 @@ only the same trajectory gives a fair reference. Load from other processes hits 
 
 Start-up (fresh processes): ``import vicbench`` + ``gym.make`` + ``reset`` + the first ``step``, with the
 kernel cache warm (``first_step_warm_s``, the median of ``--startup-repeats`` runs) and empty
-(``first_step_cold_s``, a new ``NUMBA_CACHE_DIR``), and ``vicbench teach`` + ``vicbench learn`` as in a
-fresh install (``teach_learn_s``: empty kernel cache, 3 demonstrations; ``--skip-teach`` leaves it out).
+(``first_step_cold_s``, a new ``NUMBA_CACHE_DIR``, the default ``VICBENCH_COMPILE=background``: the kernels
+compile in a background process and run interpreted meanwhile, ``first_step_cold_tier`` says which ran the
+first step, ``cold_compiled_after_s`` when that process ran compiled ones; ``first_step_cold_foreground_s``:
+the same with numba compiling in the process at the first step), and ``vicbench teach`` + ``vicbench learn`` as
+in a fresh install (``teach_learn_s``: empty kernel cache, 3 demonstrations; ``--skip-teach`` leaves it out).
 
 For scale, ``null_step_us``: a Gymnasium step of the same observation (14 views of a fresh buffer) and info
 (15 keys) with no simulation behind it, through the wrappers ``gym.make`` adds, and ``null_step_ratio``, that
@@ -23,7 +26,8 @@ against the ``env_step`` episode's raw ``mj_step``: the part of ``env_step_ratio
 
 Prints the machine (CPU model, cores) and ``os.getloadavg()`` before and after, a table with the goals, and
 ends with ``RESULT {json}`` (``env_step_ratio``, ``os_step_ratio``, ``decision20_per_tick_ratio``, their
-``*_us`` per tick and ``*_mj_step_us``, ``first_step_warm_s``, ``first_step_cold_s``, ``teach_learn_s``,
+``*_us`` per tick and ``*_mj_step_us``, ``first_step_warm_s``, ``first_step_cold_s`` (and ``_tier``,
+``_foreground_s``), ``cold_compiled_after_s``, ``teach_learn_s``,
 ``null_step_us``, ``null_step_ratio``, ``loadavg_start``/``loadavg_end``).
 Absolute microseconds depend on the machine and its load: read the ratios.
 
@@ -59,7 +63,7 @@ GOALS = {
     "os_step_ratio": ("OS act + env.step, whole nominal episode", "<= 5x"),
     "decision20_per_tick_ratio": ("decision_every=20, whole episode, per tick", "<= 2x"),
     "first_step_warm_s": ("import + make + reset + first step, warm cache", "<= 1.5 s"),
-    "first_step_cold_s": ("the same with an empty kernel cache", "<= 10 s"),
+    "first_step_cold_s": ("the same, empty kernel cache (compiled in the background)", "<= 10 s"),
     "teach_learn_s": ("vicbench teach + learn, fresh install", "< 60 s"),
 }
 _LIMITS = {
@@ -72,14 +76,18 @@ _LIMITS = {
 }
 
 _FIRST_STEP = """
-import time
+import json, time
 t0 = time.perf_counter()
 import gymnasium as gym
 import vicbench
 env = gym.make(vicbench.ENV_IDS["nominal"])
 env.reset(seed=0)
 env.step(env.action_space.low)
-print(time.perf_counter() - t0)
+first = time.perf_counter() - t0
+from vicbench.kernels import tiers
+tier = tiers.tier()
+tiers.wait()  # a background compile: until this process runs compiled kernels (and the machine is quiet again)
+print(json.dumps({"first": first, "tier": tier, "compiled_after": time.perf_counter() - t0}))
 """
 
 
@@ -179,8 +187,11 @@ def null_step_us(like: gym.Env, steps: int) -> float:
     return (time.perf_counter() - t0) / steps * 1e6
 
 
-def _child_env(cache_dir: str | None) -> dict[str, str]:
+def _child_env(cache_dir: str | None, compile_policy: str | None = None) -> dict[str, str]:
     env = dict(os.environ)
+    env.pop("VICBENCH_COMPILE", None)
+    if compile_policy is not None:
+        env["VICBENCH_COMPILE"] = compile_policy
     root = str(Path(vicbench.__file__).resolve().parent.parent)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     if cache_dir is not None:
@@ -188,12 +199,22 @@ def _child_env(cache_dir: str | None) -> dict[str, str]:
     return env
 
 
-def first_step_s(cache_dir: str | None) -> float:
-    """import + gym.make + reset + first step in a fresh process (its own clock), s."""
+def first_step(cache_dir: str | None, compile_policy: str | None = None) -> dict[str, Any]:
+    """import + gym.make + reset + first step in a fresh process (its own clock): ``first`` s, the kernels'
+    ``tier`` at that step, and ``compiled_after``: s until the process runs compiled kernels."""
     out = subprocess.run(
-        [sys.executable, "-c", _FIRST_STEP], env=_child_env(cache_dir), capture_output=True, text=True, check=True
-    )
-    return float(out.stdout.strip().splitlines()[-1])
+        [sys.executable, "-c", _FIRST_STEP], env=_child_env(cache_dir, compile_policy), capture_output=True,
+        text=True, check=True,
+    )  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def warm_default_cache() -> None:
+    """Fill the default kernel cache (a no-op when it is warm), so that the warm figure is warm."""
+    subprocess.run(
+        [sys.executable, "-m", "vicbench.benchmark.warmup"], env=_child_env(None), capture_output=True, text=True,
+        check=True,
+    )  # fmt: skip
 
 
 def teach_learn_s(cache_dir: str) -> float:
@@ -221,10 +242,17 @@ def main() -> None:
     print(f"load average at start (1, 5, 15 min): {load_start[0]:.2f} {load_start[1]:.2f} {load_start[2]:.2f}")
     result: dict[str, Any] = {}
     if not args.skip_startup:
-        with tempfile.TemporaryDirectory() as cold:
-            result["first_step_cold_s"] = round(first_step_s(cold), 3)  # fills the cold cache once
+        with tempfile.TemporaryDirectory() as cold:  # the default: a background compile, interpreted meanwhile
+            got = first_step(cold)
+        result["first_step_cold_s"] = round(got["first"], 3)
+        result["first_step_cold_tier"] = got["tier"]
+        result["cold_compiled_after_s"] = round(got["compiled_after"], 2)
+        with tempfile.TemporaryDirectory() as cold:  # numba compiling in the process, at the first step
+            got = first_step(cold, "foreground")
+        result["first_step_cold_foreground_s"] = round(got["first"], 3)
+        warm_default_cache()
         result["first_step_warm_s"] = round(
-            statistics.median(first_step_s(None) for _ in range(max(1, args.startup_repeats))), 3
+            statistics.median(first_step(None)["first"] for _ in range(max(1, args.startup_repeats))), 3
         )
     if not args.skip_teach:
         with tempfile.TemporaryDirectory() as cold:
@@ -267,6 +295,13 @@ def main() -> None:
         print(f"{label:52s} {value:8.2f}{unit} {goal:>9s}  {'yes' if met else 'NO'}")
     for name, f in figures.items():
         print(f"  {name}: {f['us']:.1f} us/tick against raw mj_step {f['mj_step_us']:.1f} us/tick, {f['ticks']} ticks")
+    if "first_step_cold_s" in result:
+        print(
+            f"  empty kernel cache: first step {result['first_step_cold_s']:.2f} s with the kernels "
+            f"{result['first_step_cold_tier']} (compiled ones from {result['cold_compiled_after_s']:.1f} s on, "
+            f"the background compile); with VICBENCH_COMPILE=foreground (numba compiling at the first step) "
+            f"{result['first_step_cold_foreground_s']:.2f} s"
+        )
     print(
         f"  the interface alone (the same observation and info, no simulation, gym.make's wrappers): "
         f"{null_us:.1f} us/step = {result['null_step_ratio']:.2f}x raw mj_step"

@@ -41,7 +41,11 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 SIMULATION_FREE_ENV_MODULES: dict[str, tuple[str, ...]] = {
     "vicbench.envs.interface": ("*",),
     "vicbench.envs.params": ("vicbench.benchmark.sweep.config",),
-    "vicbench.envs.disturbances": ("vicbench.benchmark.sweep.config", "vicbench.benchmark.sweep.plan"),
+    "vicbench.envs.disturbances": (
+        "vicbench.benchmark.sweep.config",
+        "vicbench.benchmark.sweep.plan",
+        "vicbench.benchmark.warmup",
+    ),
 }
 """What of ``vicbench.envs`` the benchmark may import, and which of its modules may (docs/design.md sec. 7)."""
 
@@ -171,7 +175,7 @@ def test_the_graph_sees_the_whole_package(graph: dict[str, set[str]]) -> None:
     for module in ("vicbench.envs.table_cleaning", "vicbench.benchmark.sweep.run", "vicbench.kernels.exact_qp"):
         assert module in graph
     assert "vicbench.benchmark.runner" in graph["vicbench.benchmark.sweep.run"]
-    assert "vicbench.kernels.exact_qp" in graph["vicbench.optimize.exact_solver"]
+    assert "vicbench.kernels.tiers" in graph["vicbench.optimize.exact_solver"]  # the kernels through their tier
 
 
 def test_vicbench_imports_in_no_circle(graph: dict[str, set[str]]) -> None:

@@ -194,3 +194,20 @@ def test_a_cold_cache_runs_interpreted_until_the_background_compile_ends(tmp_pat
     )
     left = subprocess.run([sys.executable, "-c", check], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
     assert left.stdout.strip() == "[]"
+
+
+def test_the_warm_up_command_returns_at_once_on_a_complete_cache_and_without_one(tmp_path, monkeypatch, capsys):
+    from vicbench.benchmark import warmup
+
+    monkeypatch.setattr(jit, "CACHE_DIR", tmp_path)
+    (tmp_path / tiers.DONE_FILE).write_text("done\n")
+
+    def compile_again() -> float:
+        raise AssertionError("compiled although the cache is complete")
+
+    monkeypatch.setattr(warmup, "compile_env_kernels", compile_again)
+    assert warmup.main(["--background"]) == 0  # another process compiled everything: nothing to do
+    assert (tmp_path / tiers.LOCK_FILE).is_file()
+    monkeypatch.setattr(jit, "CACHE_DIR", None)
+    assert warmup.main([]) == 0
+    assert "no writable kernel cache" in capsys.readouterr().err

@@ -386,7 +386,9 @@ def test_every_kernel_declares_its_oracle_and_the_twins_are_named_after_it():
     from vicbench import kernels
 
     root = Path(__file__).resolve().parents[1]
-    modules = {p.stem for p in (root / "vicbench" / "kernels").glob("*.py")} - {"__init__", "jit"}
+    # jit compiles, tiers and interpreted choose how the kernels run: none is a kernel
+    not_kernels = {"__init__", "jit", "interpreted", "tiers"}
+    modules = {p.stem for p in (root / "vicbench" / "kernels").glob("*.py")} - not_kernels
     assert set(kernels.ORACLES) == modules
     for kernel, oracles in kernels.ORACLES.items():
         for oracle in oracles:

@@ -175,9 +175,10 @@ def test_the_models_are_built_once_per_process_and_each_env_gets_its_own_copy() 
     assert p is not q and p == q
 
 
-def test_vicbench_run_compiles_the_kernels_once_up_front_and_says_why(monkeypatch, capsys) -> None:
+def test_vicbench_run_compiles_the_kernels_once_up_front_and_says_why(tmp_path, monkeypatch, capsys) -> None:
     from vicbench import cli
 
+    monkeypatch.setattr(jit, "CACHE_DIR", tmp_path)  # its lock and marker here (the kernels load from their cache)
     monkeypatch.setattr(jit, "_announced", False)
     monkeypatch.setattr(jit, "cached", lambda *names: False)
     cli._warm_kernels()

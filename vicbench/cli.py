@@ -267,14 +267,15 @@ def _warm_kernels() -> None:
 
     Otherwise the first run of an install sits at 0/N while every worker compiles the same kernels.
     """
+    from vicbench.benchmark.warmup import warm
     from vicbench.envs.table_cleaning import ENV_KERNELS
-    from vicbench.envs.warmup import compile_env_kernels
     from vicbench.kernels.jit import CACHE_DIR, cached
 
     if cached(*ENV_KERNELS) or CACHE_DIR is None:  # no cache: every worker compiles anyway
         return
-    seconds = compile_env_kernels()  # the first env prints "compiling kernels, once per install"
-    print(f"vicbench: kernels compiled in {seconds:.0f} s; starting the episodes", file=sys.stderr)
+    seconds = warm()  # the first env prints "compiling kernels, once per install"; None: another process did
+    if seconds is not None:
+        print(f"vicbench: kernels compiled in {seconds:.0f} s; starting the episodes", file=sys.stderr)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:

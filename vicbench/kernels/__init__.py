@@ -18,6 +18,10 @@ arrays and compiled once per machine (``@kernel``, :mod:`vicbench.kernels.jit`):
 * :mod:`~vicbench.kernels.plant`: one physics step (MuJoCo, the foam law, the Stribeck friction);
 * :mod:`~vicbench.kernels.env_tick`: the environment's tick around them.
 
+How Python reaches them: :mod:`~vicbench.kernels.tiers` (``kernels("impedance").impedance_tick(...)``), compiled
+or, while a cold cache fills in the background, :mod:`~vicbench.kernels.interpreted` (the same code objects run
+by CPython, the compiled bits); :mod:`~vicbench.kernels.jit` is the one place that compiles.
+
 Every kernel has a test oracle, declared in :data:`ORACLES`: a NumPy (or
 pure-Python) twin named after it (``kernels/impedance.py`` <->
 ``control/numpy_impedance.py``), or an outside library; the tests hold the two

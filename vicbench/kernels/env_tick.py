@@ -325,7 +325,8 @@ def observe_core(
     if phase % 2 == 0:  # contact phase (stroke)
         fs = (f_true[2] - ref[j, 8]) / ep[EP_FORCE_SCALE]
         st[E_FORCE_SQ] += fs * fs
-    st[E_POS_SQ] += pos_sq / ep[EP_POSITION_SCALE] ** 2
+    scale = ep[EP_POSITION_SCALE]
+    st[E_POS_SQ] += pos_sq / (scale * scale)  # not ** 2: CPython's pow rounds otherwise (the interpreted tier)
     if saturated:
         st[E_SATURATED] = 1.0
 

@@ -8,8 +8,11 @@ Nothing is written twice: what runs is the kernels' source, line for line.
 
 Arithmetic is IEEE double in both (numba compiles without fast-math, so no reassociation and no fused
 multiply-add; the libm functions are the same), so an interpreted tick gives the compiled tick's bits
-(``tests/test_interpreted_kernels.py`` holds them equal, tick by tick and over an episode that changes tier
-half-way). It is slow (milliseconds a tick): :mod:`vicbench.kernels.tiers` uses it only while a cold kernel
+(``tests/test_kernel_tiers.py`` holds them equal over an episode whose kernels run interpreted for a window:
+a landing, a disturbance on the per-tick path, the OS policy's exact QP). The kernels keep to what both run
+alike: no ``**`` (numba turns ``x ** 2`` into ``x * x``, CPython calls ``pow``), ``math.sin``/``math.cos`` on
+scalars (not NumPy's ufunc loops); only failing cases differ (NaN against an exception).
+It is slow (milliseconds a tick): :mod:`vicbench.kernels.tiers` uses it only while a cold kernel
 cache is being filled in the background.
 """
 

@@ -37,12 +37,16 @@ __all__ = ["CACHE_DIR", "COMPILE_SECONDS", "announce_compile", "cache_candidates
 F = TypeVar("F", bound=Callable[..., Any])
 
 _PACKAGE = Path(__file__).resolve().parent
+_NOT_COMPILED = frozenset({"interpreted.py", "tiers.py"})
+"""Modules of the package that numba never compiles (how Python reaches the kernels): not in the digest."""
 _LOCK = threading.Lock()
 
 
 def _digest() -> str:
     h = hashlib.sha256(f"numba {numba.__version__} numpy {np.__version__}".encode())
     for path in sorted(_PACKAGE.glob("*.py")):
+        if path.name in _NOT_COMPILED:
+            continue
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]

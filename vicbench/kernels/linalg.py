@@ -56,7 +56,8 @@ def cholesky_solve(low: np.ndarray, n: int, b: np.ndarray, m: int) -> None:
 
 MAX_EIGEN = 10
 """The largest ``n`` :func:`symmetric_eigen` takes."""
-_PAIRS = MAX_EIGEN // 2  # rotations in a round, at most
+_PLAYERS = MAX_EIGEN + MAX_EIGEN % 2  # the round robin's players: n rounded up to even
+_PAIRS = _PLAYERS // 2  # rotations in a round, at most
 
 
 def _round_robin(max_players: int) -> np.ndarray:
@@ -74,7 +75,7 @@ def _round_robin(max_players: int) -> np.ndarray:
     return table
 
 
-_ROUND_ROBIN = _round_robin(MAX_EIGEN)
+_ROUND_ROBIN = _round_robin(_PLAYERS)
 """The rotation order of :func:`symmetric_eigen`: every pair once per sweep, in rounds of disjoint pairs."""
 
 

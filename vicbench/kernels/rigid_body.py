@@ -16,6 +16,8 @@ Spatial vectors are Pinocchio's: motion ``[v; w]`` (linear part at the world ori
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from vicbench.kernels.jit import kernel
@@ -32,8 +34,8 @@ REVOLUTE = 1
 @kernel
 def _rot_axis(axis: np.ndarray, angle: float, out: np.ndarray) -> None:
     """Rotation matrix about the unit ``axis`` by ``angle`` (Rodrigues)."""
-    c = np.cos(angle)
-    s = np.sin(angle)
+    c = math.cos(angle)
+    s = math.sin(angle)
     t = 1.0 - c
     x, y, z = axis[0], axis[1], axis[2]
     out[0, 0] = t * x * x + c

@@ -3,7 +3,7 @@
 numba compiles the environment's kernels once per install (~20-30 s on a 2-core machine). Rather than make the
 first ``gym.make`` + ``step`` of an install wait for that, an environment made on a cold kernel cache
 (:func:`prepare`) starts one background process that compiles them into the cache
-(``python -m vicbench.envs.warmup``) and runs the kernels *interpreted* meanwhile
+(``python -m vicbench.benchmark.warmup``) and runs the kernels *interpreted* meanwhile
 (:mod:`vicbench.kernels.interpreted`: their own source under CPython, the compiled code's bits, milliseconds a
 tick). When the background compile has finished, this process switches to the compiled kernels (loaded from
 the cache), between two kernel calls: the numbers are the same either way, only the speed changes.
@@ -13,8 +13,9 @@ a namespace whose attributes are the compiled module's or the interpreted twin's
 untouched (compiled code calls compiled code).
 
 ``VICBENCH_COMPILE`` chooses: ``background`` (the default) or ``foreground`` (compile in this process at the
-first call, as numba does; ``vicbench run``/``teach``/``tune`` compile up front this way for their workers).
-Without a writable cache (``jit.CACHE_DIR`` is None) every process compiles for itself: foreground.
+first call, as numba does). The command line sets ``foreground`` unless the user set it (``vicbench run``
+compiles up front, before its workers start). Without a writable cache (``jit.CACHE_DIR`` is None) every
+process compiles for itself: foreground.
 """
 
 from __future__ import annotations
@@ -30,6 +31,12 @@ import types
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None  # type: ignore[assignment]
+
+from vicbench.errors import ConfigError
 from vicbench.kernels import jit
 from vicbench.kernels.interpreted import MODULES, interpreted
 
@@ -58,8 +65,10 @@ LOCK_FILE = "warm.lock"
 LOG_FILE = "warm.log"
 """The background compile's output (its error, if it failed)."""
 WAIT_LIMIT_S = 900.0
-"""How long a process that did not start the background compile itself waits for its marker before it
-compiles for itself."""
+"""How long a process waits for the background compile before it compiles for itself."""
+LOCK_GRACE_S = 20.0
+"""How long a process that watches another's compile (no process of its own to watch) waits for the compile's
+lock to be taken before it concludes that none runs."""
 
 _FACADES: dict[str, types.SimpleNamespace] = {}
 _LOCK = threading.RLock()
@@ -127,12 +136,37 @@ def policy() -> str:
         return _forced[-1]
     value = os.environ.get("VICBENCH_COMPILE", "background").strip().lower() or "background"
     if value not in POLICIES:
-        raise ValueError(f"VICBENCH_COMPILE: {value!r} is not one of {', '.join(POLICIES)}")
+        raise ConfigError(f"VICBENCH_COMPILE: {value!r} is not one of {', '.join(POLICIES)}")
     return value
 
 
 def _done(cache: Path) -> bool:
     return (cache / DONE_FILE).is_file()
+
+
+def _compiling(cache: Path) -> bool:
+    """Whether another process holds the compile's lock (``warm.lock``) now."""
+    if fcntl is None:  # pragma: no cover - not POSIX
+        return False
+    try:
+        fd = os.open(cache / LOCK_FILE, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return True
+    finally:
+        os.close(fd)  # releases it when taken
+    return False
+
+
+def _child_env(cache: Path) -> dict[str, str]:
+    """This process's environment for the background compile, pinned to this package and this cache."""
+    env = dict(os.environ, VICBENCH_COMPILE="foreground", NUMBA_CACHE_DIR=str(cache.parent))
+    root = str(Path(__file__).resolve().parent.parent.parent)  # the folder that holds the vicbench package
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
 
 
 def prepare(names: Iterable[str]) -> str:
@@ -145,17 +179,25 @@ def prepare(names: Iterable[str]) -> str:
     global _process, _waiter
     names = tuple(names)
     cache = jit.CACHE_DIR
+    chosen = policy()  # checked whatever the cache holds
     with _LOCK:
         if _tier == INTERPRETED:
             return INTERPRETED
-        if cache is None or jit.cached(*names) or policy() == "foreground":
+        if cache is None or jit.cached(*names) or _done(cache) or chosen == "foreground":
             return COMPILED if jit.announce_compile(names) is False else "foreground"
-        with open(cache / LOG_FILE, "ab") as log:  # the child's output, kept if it fails
-            _process = subprocess.Popen(
-                [sys.executable, "-m", "vicbench.envs.warmup", "--background"],
-                stdin=subprocess.DEVNULL, stdout=log, stderr=log, start_new_session=True,
-                env=dict(os.environ, VICBENCH_COMPILE="foreground"),
-            )  # fmt: skip
+        process = None
+        if not _compiling(cache):  # else another process compiles: watch its marker
+            try:
+                with open(cache / LOG_FILE, "ab") as log:  # the child's output, kept if it fails
+                    process = subprocess.Popen(
+                        [sys.executable, "-m", "vicbench.benchmark.warmup", "--background"],
+                        stdin=subprocess.DEVNULL, stdout=log, stderr=log, start_new_session=True,
+                        env=_child_env(cache),
+                    )  # fmt: skip
+            except OSError as exc:  # no interpreter to start, a full disk: compile here, as numba does
+                print(f"vicbench: cannot start the background compile ({exc}); compiling here", file=sys.stderr)
+                return COMPILED if jit.announce_compile(names) is False else "foreground"
+        _process = process
         use_interpreted()
         print(
             f"vicbench: compiling kernels in the background, once per install, ~{jit.COMPILE_SECONDS} s "
@@ -163,20 +205,29 @@ def prepare(names: Iterable[str]) -> str:
             file=sys.stderr,
             flush=True,
         )
-        _waiter = threading.Thread(target=_wait_for, args=(cache, _process), name="vicbench-kernels", daemon=True)
+        _waiter = threading.Thread(target=_wait_for, args=(cache, process), name="vicbench-kernels", daemon=True)
         _waiter.start()
         return INTERPRETED
 
 
-def _wait_for(cache: Path, process: subprocess.Popen[bytes] | None) -> None:
-    """Wait for the background compile (its process, or, in a forked child, its marker), then switch."""
-    deadline = time.monotonic() + WAIT_LIMIT_S
+def _wait_for(cache: Path, process: subprocess.Popen[bytes] | None, limit: float = WAIT_LIMIT_S) -> None:
+    """Wait for the background compile (its process, or another process's lock and marker), then switch."""
+    start = time.monotonic()
     while not _done(cache):
+        waited = time.monotonic() - start
+        if waited > limit:
+            break
         if process is not None and process.poll() is not None:
             break
-        if process is None and time.monotonic() > deadline:
-            break
+        if process is None and waited > LOCK_GRACE_S and not _compiling(cache):
+            break  # nobody compiles (the compile died without its marker)
         time.sleep(0.2)
+    if process is not None:  # reap it (it ends right after its marker); one that hangs is stopped
+        try:
+            process.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
     if not _done(cache):
         print(
             f"vicbench: the background compile did not finish (see {cache / LOG_FILE}); "
@@ -197,7 +248,8 @@ def wait(timeout: float | None = None) -> bool:
 
 def _after_fork_in_child() -> None:
     """A forked child has the parent's tier but not its waiter thread: wait for the marker itself."""
-    global _waiter, _process
+    global _waiter, _process, _LOCK
+    _LOCK = threading.RLock()  # the parent's may have been held by its waiter at the fork
     _process = None
     if _tier == INTERPRETED and jit.CACHE_DIR is not None:
         _waiter = threading.Thread(target=_wait_for, args=(jit.CACHE_DIR, None), name="vicbench-kernels", daemon=True)

@@ -1,5 +1,5 @@
 """Compile the environment's kernels into the on-disk cache: what ``vicbench run`` does up front, and what the
-background compile of :mod:`vicbench.kernels.tiers` runs (``python -m vicbench.envs.warmup --background``).
+background compile of :mod:`vicbench.kernels.tiers` runs (``python -m vicbench.benchmark.warmup --background``).
 
 A tick of an undisturbed episode (the compiled loop), a disturbed one (the per-tick path) and one decision of
 the OS policy (its exact QP) call every kernel an episode of the benchmark calls, with the argument types it
@@ -25,18 +25,22 @@ try:
 except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
-__all__ = ["compile_env_kernels", "main"]
+__all__ = ["compile_env_kernels", "main", "warm"]
 
 
 def compile_env_kernels() -> float:
-    """Run the ticks that compile every kernel of an episode (or load them from the cache); its seconds."""
+    """Run the ticks that compile every kernel of an episode (or load them from the cache), compiled in this
+    process whatever its tier; its seconds. When the cache then holds every kernel of ``ENV_KERNELS``, write
+    :data:`~vicbench.kernels.tiers.DONE_FILE`."""
     import gymnasium as gym
 
     from vicbench import ENV_IDS
     from vicbench.envs.disturbances import HumanStop
+    from vicbench.envs.table_cleaning import ENV_KERNELS
     from vicbench.policies import make_policy
 
     t0 = time.perf_counter()
+    tiers.use_compiled()  # an interpreted process (a background compile running) compiles here all the same
     # An undisturbed tick (the compiled loop) and a disturbed one (the per-tick path) compile every kernel.
     for disturbances in ([], [HumanStop(at=0.0, duration=0.01)]):
         with tiers.foreground():  # compiled here, whatever VICBENCH_COMPILE says
@@ -49,7 +53,7 @@ def compile_env_kernels() -> float:
             policy.reset(0)
             env.step(policy.act(obs))
         env.close()
-    if jit.CACHE_DIR is not None:
+    if jit.CACHE_DIR is not None and jit.cached(*ENV_KERNELS):
         atomic_write_text(jit.CACHE_DIR / tiers.DONE_FILE, f"compiled by pid {os.getpid()}\n")
     return time.perf_counter() - t0
 
@@ -57,7 +61,7 @@ def compile_env_kernels() -> float:
 @contextlib.contextmanager
 def _exclusive(path: Path) -> Iterator[None]:
     """Hold ``path``'s ``flock`` (waiting for another holder), so that one process compiles at a time."""
-    if fcntl is None:  # pragma: no cover - not POSIX
+    if fcntl is None:  # pragma: no cover - not POSIX: no lock (two processes may compile the same kernels)
         yield
         return
     fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
@@ -68,21 +72,28 @@ def _exclusive(path: Path) -> Iterator[None]:
         os.close(fd)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m vicbench.envs.warmup", description=__doc__)
-    parser.add_argument("--background", action="store_true", help="as the background compile: quiet, locked")
-    args = parser.parse_args(argv)
-    os.environ["VICBENCH_COMPILE"] = "foreground"
+def warm() -> float | None:
+    """Compile the kernels into the cache, one process at a time (``warm.lock``); None when there is no
+    writable cache or another process completed it meanwhile, else the seconds it took."""
     cache = jit.CACHE_DIR
     if cache is None:
-        print("vicbench: no writable kernel cache; nothing to warm (every process compiles)", file=sys.stderr)
-        return 0
+        return None
     with _exclusive(cache / tiers.LOCK_FILE):
         if (cache / tiers.DONE_FILE).is_file():
-            return 0
-        seconds = compile_env_kernels()
-    if not args.background:
-        print(f"vicbench: kernels compiled in {seconds:.0f} s (cache: {cache})", file=sys.stderr)
+            return None
+        return compile_env_kernels()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m vicbench.benchmark.warmup", description=__doc__)
+    parser.add_argument("--background", action="store_true", help="as the background compile: quiet")
+    args = parser.parse_args(argv)
+    if jit.CACHE_DIR is None:
+        print("vicbench: no writable kernel cache; nothing to warm (every process compiles)", file=sys.stderr)
+        return 0
+    seconds = warm()
+    if not args.background and seconds is not None:
+        print(f"vicbench: kernels compiled in {seconds:.0f} s (cache: {jit.CACHE_DIR})", file=sys.stderr)
     return 0
 
 
