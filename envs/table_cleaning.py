@@ -47,7 +47,7 @@ from vicbench.envs.reward import DecisionTerms, decision_terms, weighted_reward
 from vicbench.episode_record import RECORD_FIELDS, EpisodeRecord
 from vicbench.errors import ConfigError
 from vicbench.kernels import mujoco_api, packed, tiers
-from vicbench.kernels.tiers import kernels
+from vicbench.kernels.tiers import ENV_KERNELS, kernels
 from vicbench.optimize import DampingModel
 from vicbench.robot.ik import TOOL_DOWN, solve_arm_ik
 
@@ -58,19 +58,6 @@ CONDITIONS = tuple(c.name for c in CONDITION_SPECS)
 _NOISE_CHUNK = 1024
 
 
-ENV_KERNELS = (
-    *(f"env_tick.{name}" for name in ("observe", "observation", "start_decision")),
-    *(
-        ("env_tick.control_step",)
-        if mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None
-        else ("env_tick.control",)
-    ),
-    *(("env_tick.run_packed",) if mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None else ()),
-    "observer.momentum",
-    "rigid_body.rigid_body_terms",
-)
-"""The compiled entry points an episode calls (``module.function``): if one is not cached, the first episode
-compiles, and the environment says so."""
 _START_CONFIGURATIONS: dict[tuple[Any, ...], np.ndarray] = {}
 """Start configuration per (robot, start position, seed posture): the IK runs once per process."""
 

@@ -7,6 +7,7 @@ waiting for numba, and the same numbers.
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import subprocess
@@ -22,6 +23,7 @@ import pytest
 from numba.core.dispatcher import Dispatcher
 
 import vicbench
+from vicbench.errors import ConfigError
 from vicbench.kernels import interpreted, jit, tiers
 from vicbench.policies import make_policy
 
@@ -99,18 +101,45 @@ def test_an_episode_interpreted_for_a_while_is_the_compiled_episode_bit_for_bit(
         assert mixed[1][key] == compiled[1][key], key
 
 
-def test_the_waiter_switches_on_the_marker_or_on_the_compile_ending(tmp_path, capsys) -> None:
+def test_the_waiter_switches_on_the_marker_or_on_the_compile_ending(tmp_path, monkeypatch, capsys) -> None:
     tiers.use_interpreted()
     timer = threading.Timer(0.3, lambda: (tmp_path / tiers.DONE_FILE).write_text("done\n"))
     timer.start()
-    tiers._wait_for(tmp_path, None)  # a forked child: no process to watch, only the marker
+    tiers._wait_for(tmp_path, None, limit=60.0)  # a forked child: no process to watch, the marker
     assert tiers.tier() == "compiled"
     assert capsys.readouterr().err == ""
     tiers.use_interpreted()
     failed = subprocess.Popen([sys.executable, "-c", "raise SystemExit(1)"])
-    tiers._wait_for(tmp_path / "other", failed)  # the compile died without its marker
+    other = tmp_path / "other"
+    other.mkdir()
+    tiers._wait_for(other, failed, limit=60.0)  # the compile died without its marker
+    assert tiers.tier() == "compiled" and failed.returncode == 1  # and it was reaped
+    assert "did not finish" in capsys.readouterr().err
+    tiers.use_interpreted()
+    monkeypatch.setattr(tiers, "LOCK_GRACE_S", 0.2)
+    tiers._wait_for(other, None, limit=60.0)  # nobody holds the lock, no marker: nobody compiles
     assert tiers.tier() == "compiled"
     assert "did not finish" in capsys.readouterr().err
+
+
+def test_a_cold_process_watches_a_compile_that_another_process_runs(tmp_path, monkeypatch) -> None:
+    import fcntl
+    import os
+
+    monkeypatch.setattr(jit, "CACHE_DIR", tmp_path)
+    monkeypatch.setattr(jit, "cached", lambda *names: False)
+    monkeypatch.setenv("VICBENCH_COMPILE", "background")
+    fd = os.open(tmp_path / tiers.LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    fcntl.flock(fd, fcntl.LOCK_EX)  # as the other process's compile holds it
+    try:
+        assert tiers._compiling(tmp_path)
+        assert tiers.prepare(("env_tick.observe",)) == "interpreted"
+        assert not (tmp_path / tiers.LOG_FILE).exists()  # no compile of its own started
+        (tmp_path / tiers.DONE_FILE).write_text("done\n")
+    finally:
+        os.close(fd)
+    assert tiers.wait(60.0)
+    assert not tiers._compiling(tmp_path)
 
 
 def test_the_policy_is_read_from_the_environment_and_checked(monkeypatch) -> None:
@@ -119,8 +148,74 @@ def test_the_policy_is_read_from_the_environment_and_checked(monkeypatch) -> Non
     with tiers.foreground():
         assert tiers.policy() == "foreground"
     monkeypatch.setenv("VICBENCH_COMPILE", "later")
-    with pytest.raises(ValueError, match="VICBENCH_COMPILE: 'later' is not one of background, foreground"):
+    with pytest.raises(ConfigError, match="VICBENCH_COMPILE: 'later' is not one of background, foreground"):
         tiers.policy()
+    with pytest.raises(ConfigError, match="VICBENCH_COMPILE"):
+        tiers.prepare(("env_tick.observe",))  # checked whatever the cache holds
+
+
+def _kernel_functions() -> list[tuple[str, ast.FunctionDef]]:
+    out = []
+    for name in interpreted.MODULES:
+        tree = ast.parse((ROOT / "vicbench" / "kernels" / f"{name}.py").read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef) and any(
+                isinstance(d, ast.Name) and d.id == "kernel" for d in node.decorator_list
+            ):
+                out.append((f"{name}.{node.name}", node))
+    return out
+
+
+def test_the_kernels_use_no_operation_that_the_two_tiers_round_differently() -> None:
+    """No ``**`` (numba: ``x * x`` for ``x ** 2``; CPython: ``pow``) and no NumPy ufunc for a transcendental
+    function of a scalar (CPython runs NumPy's own loops, numba libm's); ``math`` runs libm in both."""
+    functions = _kernel_functions()
+    assert len(functions) > 40
+    banned = {"sin", "cos", "tan", "exp", "log", "log1p", "expm1", "arctan2", "arctan", "arcsin", "arccos",
+              "sinh", "cosh", "tanh", "power", "hypot", "cbrt"}  # fmt: skip
+    found = []
+    for name, fn in functions:
+        for node in ast.walk(fn):
+            if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+                found.append(f"{name}: ** at line {node.lineno}")
+            if (
+                isinstance(node, ast.Attribute)
+                and isinstance(node.value, ast.Name)
+                and node.value.id == "np"
+                and node.attr in banned
+            ):
+                found.append(f"{name}: np.{node.attr} at line {node.lineno}")
+    assert not found, found
+
+
+@pytest.mark.parametrize("n", range(1, 11))
+def test_the_round_robin_jacobi_is_lapack_and_the_same_bits_interpreted(n) -> None:
+    from scipy.linalg import lapack
+
+    from vicbench.kernels import linalg
+
+    schedule = linalg._ROUND_ROBIN
+    m = n + n % 2
+    pairs = [tuple(int(x) for x in schedule[m, r, i]) for r in range(m - 1) for i in range(m // 2)]
+    assert sorted(p for p in pairs if p[1] < n) == [(i, j) for i in range(n) for j in range(i + 1, n)]
+    for r in range(m - 1):  # a round's pairs are disjoint
+        used = [x for i in range(m // 2) for x in schedule[m, r, i]]
+        assert len(set(used)) == m
+    rng = np.random.default_rng(n)
+    twin = interpreted.interpreted("linalg").symmetric_eigen
+    for case in range(3):
+        b = rng.normal(size=(n, n))
+        a = b @ b.T + n * np.eye(n) if case < 2 else np.diag(np.repeat([1.0, 2.0], n)[:n])  # repeated eigenvalues
+        w, v, work = np.empty(n), np.empty((n, n)), np.empty((n, n))
+        linalg.symmetric_eigen(a, n, w, v, work)
+        np.testing.assert_allclose(np.sort(w), lapack.dsyev(a)[0], rtol=1e-12, atol=1e-12 * np.abs(a).max())
+        np.testing.assert_allclose((v * w) @ v.T, a, rtol=0, atol=1e-12 * np.abs(a).max())
+        np.testing.assert_allclose(v.T @ v, np.eye(n), rtol=0, atol=1e-13)
+        w2, v2, work2 = np.empty(n), np.empty((n, n)), np.empty((n, n))
+        twin(a, n, w2, v2, work2)
+        assert w2.tobytes() == w.tobytes() and v2.tobytes() == v.tobytes()
+    with pytest.raises(ValueError, match="at most MAX_EIGEN"):
+        linalg.symmetric_eigen(np.eye(11), 11, np.empty(11), np.empty((11, 11)), np.empty((11, 11)))
 
 
 def test_a_warm_cache_or_the_foreground_policy_never_starts_a_background_compile(tmp_path, monkeypatch) -> None:

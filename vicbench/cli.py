@@ -268,8 +268,8 @@ def _warm_kernels() -> None:
     Otherwise the first run of an install sits at 0/N while every worker compiles the same kernels.
     """
     from vicbench.benchmark.warmup import warm
-    from vicbench.envs.table_cleaning import ENV_KERNELS
     from vicbench.kernels.jit import CACHE_DIR, cached
+    from vicbench.kernels.tiers import ENV_KERNELS
 
     if cached(*ENV_KERNELS) or CACHE_DIR is None:  # no cache: every worker compiles anyway
         return

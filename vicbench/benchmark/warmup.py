@@ -36,7 +36,6 @@ def compile_env_kernels() -> float:
 
     from vicbench import ENV_IDS
     from vicbench.envs.disturbances import HumanStop
-    from vicbench.envs.table_cleaning import ENV_KERNELS
     from vicbench.policies import make_policy
 
     t0 = time.perf_counter()
@@ -53,7 +52,7 @@ def compile_env_kernels() -> float:
             policy.reset(0)
             env.step(policy.act(obs))
         env.close()
-    if jit.CACHE_DIR is not None and jit.cached(*ENV_KERNELS):
+    if jit.CACHE_DIR is not None and jit.cached(*tiers.ENV_KERNELS):
         atomic_write_text(jit.CACHE_DIR / tiers.DONE_FILE, f"compiled by pid {os.getpid()}\n")
     return time.perf_counter() - t0
 

@@ -37,12 +37,13 @@ except ImportError:  # pragma: no cover - not POSIX
     fcntl = None  # type: ignore[assignment]
 
 from vicbench.errors import ConfigError
-from vicbench.kernels import jit
+from vicbench.kernels import jit, mujoco_api
 from vicbench.kernels.interpreted import MODULES, interpreted
 
 __all__ = [
     "COMPILED",
     "DONE_FILE",
+    "ENV_KERNELS",
     "INTERPRETED",
     "POLICIES",
     "foreground",
@@ -69,6 +70,20 @@ WAIT_LIMIT_S = 900.0
 LOCK_GRACE_S = 20.0
 """How long a process that watches another's compile (no process of its own to watch) waits for the compile's
 lock to be taken before it concludes that none runs."""
+
+ENV_KERNELS = (
+    *(f"env_tick.{name}" for name in ("observe", "observation", "start_decision")),
+    *(
+        ("env_tick.control_step",)
+        if mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None
+        else ("env_tick.control",)
+    ),
+    *(("env_tick.run_packed",) if mujoco_api.AVAILABLE and mujoco_api.DATA_LAYOUT is not None else ()),
+    "observer.momentum",
+    "rigid_body.rigid_body_terms",
+)
+"""The compiled entry points an episode calls (``module.function``): if one is not cached, the first episode
+compiles, and the environment says so."""
 
 _FACADES: dict[str, types.SimpleNamespace] = {}
 _LOCK = threading.RLock()
