@@ -31,8 +31,12 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(autouse=True)
-def _compiled_after() -> None:
+def _compiled_after(monkeypatch) -> None:
+    monkeypatch.setattr(tiers, "_gave_up", False)  # a test's "did not finish" must not outlive it
     yield
+    waiter = tiers._waiter
+    if waiter is not None:
+        waiter.join(60.0)
     tiers.use_compiled()
 
 
@@ -120,6 +124,12 @@ def test_the_waiter_switches_on_the_marker_or_on_the_compile_ending(tmp_path, mo
     tiers._wait_for(other, None, limit=60.0)  # nobody holds the lock, no marker: nobody compiles
     assert tiers.tier() == "compiled"
     assert "did not finish" in capsys.readouterr().err
+    monkeypatch.setattr(jit, "CACHE_DIR", other)
+    monkeypatch.setattr(jit, "cached", lambda *names: False)
+    monkeypatch.setattr(jit, "_announced", True)
+    monkeypatch.setenv("VICBENCH_COMPILE", "background")
+    assert tiers.prepare(("env_tick.observe",)) == "foreground"  # gave up once: no second background compile
+    assert not (other / tiers.LOG_FILE).exists()
 
 
 def test_a_cold_process_watches_a_compile_that_another_process_runs(tmp_path, monkeypatch) -> None:
@@ -129,6 +139,7 @@ def test_a_cold_process_watches_a_compile_that_another_process_runs(tmp_path, mo
     monkeypatch.setattr(jit, "CACHE_DIR", tmp_path)
     monkeypatch.setattr(jit, "cached", lambda *names: False)
     monkeypatch.setenv("VICBENCH_COMPILE", "background")
+    monkeypatch.setattr(tiers, "LOCK_GRACE_S", 0.2)  # a failed assert below: the waiter ends at once
     fd = os.open(tmp_path / tiers.LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
     fcntl.flock(fd, fcntl.LOCK_EX)  # as the other process's compile holds it
     try:

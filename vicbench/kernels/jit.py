@@ -43,7 +43,7 @@ _LOCK = threading.Lock()
 
 
 def _digest() -> str:
-    h = hashlib.sha256(f"numba {numba.__version__} numpy {np.__version__}".encode())
+    h = hashlib.sha256(f"numba {numba.__version__} numpy {np.__version__} {sys.implementation.cache_tag}".encode())
     for path in sorted(_PACKAGE.glob("*.py")):
         if path.name in _NOT_COMPILED:
             continue
@@ -102,10 +102,10 @@ def kernel(fn: F) -> F:
             numba.config.CACHE_DIR = saved
 
 
-COMPILE_SECONDS = 30
-"""What compiling the environment's kernels costs on a 2-core machine, for the message a cold cache prints:
-experiments/bench_env.py's ``first_step_cold_s`` (22-25 s on an idle 2-core AMD EPYC, docs/performance.md),
-rounded up."""
+COMPILE_SECONDS = 35
+"""What compiling the environment's kernels in the process costs on a 2-core machine, for the message a cold
+cache prints: experiments/bench_env.py's ``first_step_cold_foreground_s`` (30-31 s on an idle 2-core AMD EPYC,
+docs/performance.md), rounded up."""
 
 _announced = False
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import importlib
 import os
+import site
 import subprocess
 import sys
 import threading
@@ -67,6 +68,9 @@ LOG_FILE = "warm.log"
 """The background compile's output (its error, if it failed)."""
 WAIT_LIMIT_S = 900.0
 """How long a process waits for the background compile before it compiles for itself."""
+BACKGROUND_SECONDS = 50
+"""What the background compile takes on a 2-core machine, for its message: ``experiments/bench_env.py``'s
+``cold_compiled_after_s`` (45-48 s, docs/performance.md), rounded up."""
 LOCK_GRACE_S = 20.0
 """How long a process that watches another's compile (no process of its own to watch) waits for the compile's
 lock to be taken before it concludes that none runs."""
@@ -88,6 +92,7 @@ compiles, and the environment says so."""
 _FACADES: dict[str, types.SimpleNamespace] = {}
 _LOCK = threading.RLock()
 _tier = COMPILED
+_gave_up = False  # a background compile of this process did not finish: later environments compile here
 _waiter: threading.Thread | None = None
 _process: subprocess.Popen[bytes] | None = None
 
@@ -177,10 +182,15 @@ def _compiling(cache: Path) -> bool:
 
 
 def _child_env(cache: Path) -> dict[str, str]:
-    """This process's environment for the background compile, pinned to this package and this cache."""
+    """This process's environment for the background compile, pinned to this package and this cache.
+
+    The package's folder as this process imported it (not resolved: numba keys its cache entries by the
+    source's path as imported), first on ``PYTHONPATH`` unless it is a site-packages folder (already there)."""
     env = dict(os.environ, VICBENCH_COMPILE="foreground", NUMBA_CACHE_DIR=str(cache.parent))
-    root = str(Path(__file__).resolve().parent.parent.parent)  # the folder that holds the vicbench package
-    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    site_dirs = {os.path.abspath(p) for p in (*site.getsitepackages(), site.getusersitepackages())}
+    if root not in site_dirs:
+        env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     return env
 
 
@@ -198,24 +208,27 @@ def prepare(names: Iterable[str]) -> str:
     with _LOCK:
         if _tier == INTERPRETED:
             return INTERPRETED
-        if cache is None or jit.cached(*names) or _done(cache) or chosen == "foreground":
+        if cache is None or jit.cached(*names) or _done(cache) or chosen == "foreground" or _gave_up:
             return COMPILED if jit.announce_compile(names) is False else "foreground"
         process = None
         if not _compiling(cache):  # else another process compiles: watch its marker
             try:
+                if not sys.executable:
+                    raise OSError("no Python executable to start (sys.executable is empty)")
                 with open(cache / LOG_FILE, "ab") as log:  # the child's output, kept if it fails
+                    # -P: not the current folder first (another checkout there would compile another cache)
                     process = subprocess.Popen(
-                        [sys.executable, "-m", "vicbench.benchmark.warmup", "--background"],
+                        [sys.executable, "-P", "-m", "vicbench.benchmark.warmup", "--background"],
                         stdin=subprocess.DEVNULL, stdout=log, stderr=log, start_new_session=True,
                         env=_child_env(cache),
                     )  # fmt: skip
-            except OSError as exc:  # no interpreter to start, a full disk: compile here, as numba does
+            except (OSError, ValueError) as exc:  # no interpreter, a full disk: compile here, as numba does
                 print(f"vicbench: cannot start the background compile ({exc}); compiling here", file=sys.stderr)
                 return COMPILED if jit.announce_compile(names) is False else "foreground"
         _process = process
         use_interpreted()
         print(
-            f"vicbench: compiling kernels in the background, once per install, ~{jit.COMPILE_SECONDS} s "
+            f"vicbench: compiling kernels in the background, once per install, ~{BACKGROUND_SECONDS} s "
             f"(cache: {cache}); until then they run interpreted: the same numbers, about a hundred times slower",
             file=sys.stderr,
             flush=True,
@@ -227,6 +240,7 @@ def prepare(names: Iterable[str]) -> str:
 
 def _wait_for(cache: Path, process: subprocess.Popen[bytes] | None, limit: float = WAIT_LIMIT_S) -> None:
     """Wait for the background compile (its process, or another process's lock and marker), then switch."""
+    global _gave_up
     start = time.monotonic()
     while not _done(cache):
         waited = time.monotonic() - start
@@ -244,6 +258,7 @@ def _wait_for(cache: Path, process: subprocess.Popen[bytes] | None, limit: float
             process.kill()
             process.wait()
     if not _done(cache):
+        _gave_up = True
         print(
             f"vicbench: the background compile did not finish (see {cache / LOG_FILE}); "
             "compiling the kernels in this process instead",
