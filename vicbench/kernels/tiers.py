@@ -94,7 +94,6 @@ _LOCK = threading.RLock()
 _tier = COMPILED
 _gave_up = False  # a background compile of this process did not finish: later environments compile here
 _waiter: threading.Thread | None = None
-_process: subprocess.Popen[bytes] | None = None
 
 
 def _module_attrs(name: str) -> dict[str, object]:
@@ -201,7 +200,6 @@ def prepare(names: Iterable[str]) -> str:
     background compile (unless one runs), say so on stderr, run interpreted until it ends
     (``"interpreted"``). Otherwise say that the first call compiles (``"foreground"``).
     """
-    global _process, _waiter
     names = tuple(names)
     cache = jit.CACHE_DIR
     chosen = policy()  # checked whatever the cache holds
@@ -225,7 +223,6 @@ def prepare(names: Iterable[str]) -> str:
             except (OSError, ValueError) as exc:  # no interpreter, a full disk: compile here, as numba does
                 print(f"vicbench: cannot start the background compile ({exc}); compiling here", file=sys.stderr)
                 return COMPILED if jit.announce_compile(names) is False else "foreground"
-        _process = process
         use_interpreted()
         print(
             f"vicbench: compiling kernels in the background, once per install, ~{BACKGROUND_SECONDS} s "
@@ -233,9 +230,14 @@ def prepare(names: Iterable[str]) -> str:
             file=sys.stderr,
             flush=True,
         )
-        _waiter = threading.Thread(target=_wait_for, args=(cache, process), name="vicbench-kernels", daemon=True)
-        _waiter.start()
+        _start_waiter(cache, process)
         return INTERPRETED
+
+
+def _start_waiter(cache: Path, process: subprocess.Popen[bytes] | None) -> None:
+    global _waiter
+    _waiter = threading.Thread(target=_wait_for, args=(cache, process), name="vicbench-kernels", daemon=True)
+    _waiter.start()
 
 
 def _wait_for(cache: Path, process: subprocess.Popen[bytes] | None, limit: float = WAIT_LIMIT_S) -> None:
@@ -278,12 +280,10 @@ def wait(timeout: float | None = None) -> bool:
 
 def _after_fork_in_child() -> None:
     """A forked child has the parent's tier but not its waiter thread: wait for the marker itself."""
-    global _waiter, _process, _LOCK
+    global _LOCK
     _LOCK = threading.RLock()  # the parent's may have been held by its waiter at the fork
-    _process = None
     if _tier == INTERPRETED and jit.CACHE_DIR is not None:
-        _waiter = threading.Thread(target=_wait_for, args=(jit.CACHE_DIR, None), name="vicbench-kernels", daemon=True)
-        _waiter.start()
+        _start_waiter(jit.CACHE_DIR, None)
 
 
 if hasattr(os, "register_at_fork"):
